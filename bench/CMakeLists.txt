@@ -1,0 +1,8 @@
+# Micro-benchmarks (Google Benchmark): one executable per file, bench/<name>_bench.cpp -> bin/<name>_bench.
+find_package(benchmark REQUIRED)
+file(GLOB MODSLAM_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+foreach(bench_source ${MODSLAM_BENCH_SOURCES})
+  get_filename_component(bench_name ${bench_source} NAME_WE)
+  add_executable(${bench_name} ${bench_source})
+  target_link_libraries(${bench_name} PRIVATE modslam_services benchmark::benchmark modslam_warnings)
+endforeach()

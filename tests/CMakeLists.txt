@@ -1,0 +1,29 @@
+# Test executables, one per folder: tests/<area>/*_test.cpp -> modslam_<area>_tests. CTest labels let a quick
+# subset run (`ctest -LE slow`) and the threaded tests run alone under TSan (`ctest -L threads`).
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(MODSLAM_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
+    "Shared real datasets (tests that need them report clearly when absent)")
+
+function(modslam_test_folder area)
+  cmake_parse_arguments(ARG "" "" "LABELS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/*_test.cpp)
+  if(NOT sources)
+    return()
+  endif()
+  set(target modslam_${area}_tests)
+  add_executable(${target} ${sources})
+  target_link_libraries(${target} PRIVATE modslam_services GTest::gtest_main modslam_warnings)
+  target_compile_definitions(${target} PRIVATE
+    MODSLAM_SHARED_DATA_DIR="${MODSLAM_SHARED_DATA_DIR}"
+    MODSLAM_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  gtest_discover_tests(${target} TEST_PREFIX "${area}." PROPERTIES LABELS "${area};${ARG_LABELS}"
+                       DISCOVERY_TIMEOUT 60)
+endfunction()
+
+modslam_test_folder(core)
+modslam_test_folder(concurrency LABELS threads)
+modslam_test_folder(services)
+modslam_test_folder(components)
+modslam_test_folder(slow LABELS slow)
