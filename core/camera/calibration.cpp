@@ -1,8 +1,8 @@
 #include "core/camera/calibration.hpp"
 
-#include <yaml-cpp/yaml.h>
-
 #include <fstream>
+
+#include <yaml-cpp/yaml.h>
 
 namespace modslam {
 
@@ -41,7 +41,8 @@ PinholeCamera readPinhole(const YAML::Node& node, int width, int height, const s
                           const std::string& prefix) {
   try {
     return PinholeCamera(width, height, required<double>(node, "fx", path, prefix),
-                         required<double>(node, "fy", path, prefix), required<double>(node, "cx", path, prefix),
+                         required<double>(node, "fy", path, prefix),
+                         required<double>(node, "cx", path, prefix),
                          required<double>(node, "cy", path, prefix), readDistortion(node, path, prefix));
   } catch (const std::invalid_argument& e) {
     throw CalibrationError(path.string() + ": " + prefix + e.what());
@@ -86,7 +87,8 @@ CameraCalibration loadCalibration(const std::filesystem::path& path) {
       if (values.size() != 16 && values.size() != 12)
         throw CalibrationError(path.string() + ": 'T_left_right' must have 12 or 16 row-major values");
       Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-      for (std::size_t i = 0; i < values.size(); ++i) m(i / 4, i % 4) = values[i];
+      for (std::size_t i = 0; i < values.size(); ++i)
+        m(i / 4, i % 4) = values[i];
       stereo.rig.T_left_right = SE3::fromMatrix(m);
     } else {
       const double baseline = required<double>(root, "baseline", path);
@@ -124,7 +126,8 @@ void saveCalibration(const CameraCalibration& calibration, const std::filesystem
           const Eigen::Matrix4d m = c.rig.T_left_right.matrix();
           std::vector<double> values;
           for (int i = 0; i < 4; ++i)
-            for (int j = 0; j < 4; ++j) values.push_back(m(i, j));
+            for (int j = 0; j < 4; ++j)
+              values.push_back(m(i, j));
           out << YAML::Key << "T_left_right" << YAML::Value << YAML::Flow << values;
         }
       },

@@ -63,7 +63,8 @@ Eigen::Vector2d PinholeCamera::undistort(const Eigen::Vector2d& raw) const {
 
 void PinholeCamera::undistortInPlace(std::vector<Eigen::Vector2d>& pixels) const {
   if (distortion_.isZero()) return;
-  for (auto& p : pixels) p = undistort(p);
+  for (auto& p : pixels)
+    p = undistort(p);
 }
 
 bool PinholeCamera::isInImage(const Eigen::Vector2d& pixel, double border) const {

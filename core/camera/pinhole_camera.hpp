@@ -6,10 +6,11 @@
 // convert between the raw image and that ideal pinhole image.
 #pragma once
 
-#include <Eigen/Core>
 #include <array>
 #include <optional>
 #include <vector>
+
+#include <Eigen/Core>
 
 namespace modslam {
 

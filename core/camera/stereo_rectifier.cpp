@@ -1,8 +1,9 @@
 #include "core/camera/stereo_rectifier.hpp"
 
+#include <stdexcept>
+
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
-#include <stdexcept>
 
 namespace modslam {
 
@@ -25,7 +26,8 @@ StereoRectifier::StereoRectifier(const StereoRig& rig) {
   const Eigen::Matrix3d rot = T_right_left.rotationMatrix();
   for (int i = 0; i < 3; ++i) {
     t.at<double>(i) = T_right_left.translation()(i);
-    for (int j = 0; j < 3; ++j) r.at<double>(i, j) = rot(i, j);
+    for (int j = 0; j < 3; ++j)
+      r.at<double>(i, j) = rot(i, j);
   }
   const cv::Size size(rig.left.width(), rig.left.height());
   cv::Mat r1, r2, p1, p2, q;
@@ -41,7 +43,8 @@ StereoRectifier::StereoRectifier(const StereoRig& rig) {
   // P2(0,3) = -fx * baseline for a horizontal rig.
   rectified_.baseline = -p2.at<double>(0, 3) / fx;
   for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) rotation_left_(i, j) = r1.at<double>(i, j);
+    for (int j = 0; j < 3; ++j)
+      rotation_left_(i, j) = r1.at<double>(i, j);
 }
 
 void StereoRectifier::rectify(const cv::Mat& left_raw, const cv::Mat& right_raw, cv::Mat& left_out,

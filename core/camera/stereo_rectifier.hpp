@@ -27,7 +27,8 @@ class StereoRectifier {
   // rectified frame are mapped back with it.
   const Eigen::Matrix3d& leftRectificationRotation() const { return rotation_left_; }
 
-  void rectify(const cv::Mat& left_raw, const cv::Mat& right_raw, cv::Mat& left_out, cv::Mat& right_out) const;
+  void rectify(const cv::Mat& left_raw, const cv::Mat& right_raw, cv::Mat& left_out,
+               cv::Mat& right_out) const;
 
  private:
   StereoCamera rectified_;

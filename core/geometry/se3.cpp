@@ -96,7 +96,9 @@ Eigen::Matrix4d SE3::matrix() const {
   return m;
 }
 
-Eigen::Matrix<double, 3, 4> SE3::matrix3x4() const { return matrix().topRows<3>(); }
+Eigen::Matrix<double, 3, 4> SE3::matrix3x4() const {
+  return matrix().topRows<3>();
+}
 
 SE3 SE3::inverse() const {
   const Eigen::Quaterniond r_inv = rotation_.conjugate();
@@ -116,7 +118,9 @@ Matrix6d SE3::adjoint() const {
   return ad;
 }
 
-double SE3::rotationAngle() const { return so3Log(rotation_).norm(); }
+double SE3::rotationAngle() const {
+  return so3Log(rotation_).norm();
+}
 
 Sim3 Sim3::inverse() const {
   const Eigen::Quaterniond r_inv = rigid_.rotation().conjugate();

@@ -5,9 +5,10 @@
 // TUM trajectory files. Tangent vectors are ordered [rho (translation part), phi (rotation part)].
 #pragma once
 
+#include <array>
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
-#include <array>
 
 namespace modslam {
 

@@ -23,7 +23,8 @@ Trajectory readTumTrajectory(const std::filesystem::path& path) {
     double stamp;
     std::array<double, 7> v;
     bool ok = static_cast<bool>(fields >> stamp);
-    for (double& x : v) ok = ok && static_cast<bool>(fields >> x);
+    for (double& x : v)
+      ok = ok && static_cast<bool>(fields >> x);
     if (!ok)
       throw TrajectoryFileError(path.string() + ":" + std::to_string(line_number) +
                                 ": expected 'timestamp tx ty tz qx qy qz qw'");
@@ -43,7 +44,8 @@ void writeTumTrajectory(const Trajectory& trajectory, const std::filesystem::pat
   for (const auto& p : trajectory) {
     const auto v = p.T_world_camera.toTum();
     file << std::setprecision(6) << p.stamp << std::setprecision(9);
-    for (double x : v) file << ' ' << x;
+    for (double x : v)
+      file << ' ' << x;
     file << '\n';
   }
 }

@@ -1,9 +1,9 @@
 #include "core/logging/log.hpp"
 
-#include <spdlog/sinks/stdout_color_sinks.h>
-
 #include <mutex>
 #include <stdexcept>
+
+#include <spdlog/sinks/stdout_color_sinks.h>
 
 namespace modslam::log {
 

@@ -2,10 +2,10 @@
 // message. Loggers are named after the part of the system that speaks ("tracking", "mapping", "dds", ...).
 #pragma once
 
-#include <spdlog/spdlog.h>
-
 #include <memory>
 #include <string>
+
+#include <spdlog/spdlog.h>
 
 namespace modslam::log {
 

@@ -3,9 +3,9 @@
 #pragma once
 
 #include <cstdint>
-#include <opencv2/core.hpp>
 #include <variant>
 
+#include <opencv2/core.hpp>
 
 namespace modslam {
 

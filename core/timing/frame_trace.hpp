@@ -14,20 +14,22 @@ using SteadyClock = std::chrono::steady_clock;
 
 // The stages a frame passes, in pipeline order. Names are what timings.json and the DDS timing topic use.
 enum class Stage : std::uint8_t {
-  kReceived,          // frame entered modslam (DDS callback or dataset reader)
-  kDequeued,          // tracking thread took it off its input queue
-  kFeaturesDone,      // F: features extracted and depth/stereo associated
-  kMotionTracked,     // C + X: matched against the last frame / reference keyframe and pose optimised
-  kLocalMapTracked,   // C2 + X: local map projected, matched and pose re-optimised
-  kKeyframeDecided,   // DM: keyframe decision made
-  kPosePublished,     // result handed to the output queue / DDS writer
+  kReceived,         // frame entered modslam (DDS callback or dataset reader)
+  kDequeued,         // tracking thread took it off its input queue
+  kFeaturesDone,     // F: features extracted and depth/stereo associated
+  kMotionTracked,    // C + X: matched against the last frame / reference keyframe and pose optimised
+  kLocalMapTracked,  // C2 + X: local map projected, matched and pose re-optimised
+  kKeyframeDecided,  // DM: keyframe decision made
+  kPosePublished,    // result handed to the output queue / DDS writer
   kCount
 };
 
 constexpr std::array<std::string_view, static_cast<std::size_t>(Stage::kCount)> kStageNames = {
     "received", "dequeued", "features", "motion_tracking", "local_map", "keyframe_decision", "published"};
 
-constexpr std::string_view stageName(Stage stage) { return kStageNames[static_cast<std::size_t>(stage)]; }
+constexpr std::string_view stageName(Stage stage) {
+  return kStageNames[static_cast<std::size_t>(stage)];
+}
 
 class FrameTrace {
  public:

@@ -1,0 +1,54 @@
+// Feature F: the lowest-level thing extracted from a measurement. Features of one frame are kept as a
+// FeatureSet (structure of arrays) because every consumer works on all of them at once and descriptor
+// matching wants the descriptors contiguous.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "core/entities/ids.hpp"
+
+namespace modslam {
+
+struct Keypoint {
+  Eigen::Vector2f raw;          // pixel in the image as captured (distorted)
+  Eigen::Vector2f undistorted;  // pixel in the ideal pinhole image (what geometry uses)
+  float angle_deg = -1;         // orientation, degrees in [0, 360); < 0 when the detector has none
+  float response = 0;
+  int octave = 0;  // pyramid level the feature was detected at
+};
+
+// Scale pyramid the features were detected in; matchers derive search radii and scale checks from it.
+struct ScalePyramid {
+  int levels = 1;
+  float scale_factor = 1.0f;
+  std::vector<float> scale;   // scale[i] = scale_factor^i
+  std::vector<float> sigma2;  // squared scale, the measurement variance at level i (in level-0 pixels^2)
+
+  static ScalePyramid make(int levels, float scale_factor);
+};
+
+struct FeatureSet {
+  // Which extractor produced the descriptors, e.g. "orb256". A matcher checks it so an F component is always
+  // paired with the C1 matcher that understands its descriptors.
+  std::string descriptor_kind;
+  ScalePyramid pyramid;
+  std::vector<Keypoint> keypoints;
+  cv::Mat descriptors;  // one row per keypoint
+
+  // Filled by a depth-association F component; same length as keypoints once present.
+  std::vector<float> depth;    // metres along z; <= 0 means none
+  std::vector<float> right_u;  // right-image u (real stereo or virtual from depth); < 0 means none
+
+  // Filled by a visual-word F component when present (same length as keypoints).
+  std::vector<WordId> words;
+
+  std::size_t size() const { return keypoints.size(); }
+  bool hasDepth(FeatureIndex i) const { return i < depth.size() && depth[i] > 0; }
+};
+
+}  // namespace modslam
