@@ -34,7 +34,9 @@ if(MODSLAM_SANITIZER STREQUAL "address")
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 elseif(MODSLAM_SANITIZER STREQUAL "thread")
-  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  # moodycamel's queue uses std::atomic_thread_fence, which GCC warns TSan cannot model; keep the warning
+  # visible but not fatal, and rely on the TSan run itself to report real races.
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer -Wno-error=tsan)
   add_link_options(-fsanitize=thread)
 elseif(NOT MODSLAM_SANITIZER STREQUAL "")
   message(FATAL_ERROR "MODSLAM_SANITIZER must be '', 'address' or 'thread', not '${MODSLAM_SANITIZER}'")

@@ -1,9 +1,13 @@
 // Single-writer, many-reader publication of immutable versions. The writer builds a new value (sharing
-// unchanged parts with the previous one, see PersistentTable) and publishes it with one atomic pointer swap;
-// readers take the latest version with one atomic load and may keep it as long as they like. Neither side
-// ever waits for the other to finish its work: the only shared step is the pointer exchange itself
-// (libstdc++ implements atomic<shared_ptr> with a short internal spin lock around the reference-count
-// update, which is bounded and never held across user code).
+// unchanged parts with the previous one, see PersistentTable) and publishes it by exchanging one pointer;
+// readers take the latest version by copying that pointer and may keep it as long as they like. Neither side
+// ever waits for the other's work: the only shared step is the pointer exchange itself, guarded by a spin
+// flag held for a reference-count increment or a pointer swap, never across user code, allocation or
+// destruction (an old version is freed by whoever drops the last reference, outside the guard).
+//
+// Why not std::atomic<std::shared_ptr>: libstdc++ 12 implements it with the same kind of lock bit but
+// releases it with a relaxed store after reading, which is a data race by the C++ memory model (and
+// ThreadSanitizer reports it). This guard uses acquire/release on both sides.
 #pragma once
 
 #include <atomic>
@@ -28,17 +32,25 @@ class VersionedSnapshot {
   explicit VersionedSnapshot(T initial = T{})
       : latest_(std::make_shared<const Versioned<T>>(Versioned<T>{0, std::move(initial)})) {}
 
-  Snapshot latest() const { return latest_.load(std::memory_order_acquire); }
+  Snapshot latest() const {
+    lock();
+    Snapshot copy = latest_;
+    unlock();
+    return copy;
+  }
   std::uint64_t version() const { return latest()->version; }
 
   // Publishes `value` as the next version and returns its number. Only one thread may publish; a second
   // writer thread is a design error and throws.
   std::uint64_t publish(T value) {
     checkSingleWriter();
-    const std::uint64_t next = latest_.load(std::memory_order_relaxed)->version + 1;
-    latest_.store(std::make_shared<const Versioned<T>>(Versioned<T>{next, std::move(value)}),
-                  std::memory_order_release);
-    return next;
+    // Only this thread writes latest_, so reading its version without the guard is safe.
+    const std::uint64_t next = latest_->version + 1;
+    Snapshot replacement = std::make_shared<const Versioned<T>>(Versioned<T>{next, std::move(value)});
+    lock();
+    latest_.swap(replacement);
+    unlock();
+    return next;  // `replacement` now holds the previous version and is released here, outside the guard
   }
 
   // Lets ownership of the writer role move to another thread (e.g. from a start-up thread to the mapper).
@@ -52,7 +64,14 @@ class VersionedSnapshot {
     if (expected != me) throw std::logic_error("VersionedSnapshot published from a second writer thread");
   }
 
-  std::atomic<std::shared_ptr<const Versioned<T>>> latest_;
+  void lock() const {
+    for (int spins = 0; guard_.test_and_set(std::memory_order_acquire); ++spins)
+      if (spins > 64) std::this_thread::yield();  // the holder was preempted; let it finish
+  }
+  void unlock() const { guard_.clear(std::memory_order_release); }
+
+  mutable std::atomic_flag guard_ = ATOMIC_FLAG_INIT;
+  Snapshot latest_;
   std::atomic<std::thread::id> writer_{};
 };
 

@@ -32,6 +32,8 @@ struct SamplePoseEstimate {
   bool valid = false;
   PoseWithCovariance T_world_camera;
   std::size_t inliers = 0;
+  // Per input correspondence, whether it agrees with the estimated pose (same order as the input set).
+  std::vector<bool> inlier_mask;
   std::string failure_reason;  // why no pose, for logs and the LOST state
 };
 

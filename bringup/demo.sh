@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# The main job on the built-in default: installs what is missing, builds Release, renders the default
+# synthetic sequence (once; it is cached in build/demo/), runs it through modslam and prints accuracy and
+# timing. Usage: bringup/demo.sh [--frames N] [--trajectory loop|line|figure8|shake]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+frames=600
+trajectory=loop
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --frames) frames=$2; shift 2 ;;
+    --trajectory) trajectory=$2; shift 2 ;;
+    *) echo "demo.sh: unknown option '$1'" >&2; exit 2 ;;
+  esac
+done
+
+bringup/install-deps.sh
+bringup/build.sh release
+bin=build/release/bin
+sequence=build/demo/synthetic_${trajectory}_${frames}
+if [ ! -f "$sequence/groundtruth.txt" ]; then
+  echo "== rendering the synthetic '$trajectory' sequence ($frames frames) into $sequence"
+  "$bin/modslam_synth" --out "$sequence" --frames "$frames" --trajectory "$trajectory"
+fi
+
+# The tracking pipeline is not built yet (issue 3): until it is, this evaluates the ground truth against
+# itself, which checks the data path and the evaluation but says nothing about SLAM accuracy.
+echo "== NOTE: no tracker yet; evaluating ground truth against itself (expect ATE 0)"
+"$bin/modslam_eval" --gt "$sequence/groundtruth.txt" --est "$sequence/groundtruth.txt" \
+  --json build/demo/evaluation.json
