@@ -67,6 +67,12 @@ CameraCalibration loadCalibration(const std::filesystem::path& path) {
   } catch (const YAML::Exception& e) {
     throw CalibrationError(path.string() + ": not valid YAML: " + e.what());
   }
+  return parseCalibration(root, path.string());
+}
+
+CameraCalibration parseCalibration(const YAML::Node& root, const std::string& origin) {
+  const std::filesystem::path path(origin);
+  if (!root.IsMap()) throw CalibrationError(origin + ": calibration must be a YAML map");
   const auto type = required<std::string>(root, "type", path);
   const int width = required<int>(root, "width", path);
   const int height = required<int>(root, "height", path);

@@ -7,6 +7,8 @@
 #include <string>
 #include <variant>
 
+#include <yaml-cpp/yaml.h>
+
 #include "core/camera/pinhole_camera.hpp"
 #include "core/camera/stereo_rectifier.hpp"
 
@@ -28,6 +30,8 @@ class CalibrationError : public std::runtime_error {
 
 // Throws CalibrationError naming the file and the offending key.
 CameraCalibration loadCalibration(const std::filesystem::path& path);
+// The same layout embedded in another YAML document; `origin` names it in error messages.
+CameraCalibration parseCalibration(const YAML::Node& node, const std::string& origin);
 void saveCalibration(const CameraCalibration& calibration, const std::filesystem::path& path);
 
 // The stereo camera that tracking sees: the rig itself when rectified, else the rectifier's output.

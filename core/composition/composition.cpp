@@ -9,14 +9,44 @@ Composition::Composition(YAML::Node root, std::string origin)
   used_.insert("composition");
 }
 
-Composition Composition::load(const std::filesystem::path& file) {
+namespace {
+
+// Child values override base values key by key; a slot whose component changes is replaced whole, since the
+// base's parameters belong to the other component.
+YAML::Node merge(const YAML::Node& base, const YAML::Node& child) {
+  if (!base.IsMap() || !child.IsMap()) return YAML::Clone(child);
+  if (base["component"] && child["component"] &&
+      base["component"].as<std::string>() != child["component"].as<std::string>())
+    return YAML::Clone(child);
+  YAML::Node merged = YAML::Clone(base);
+  for (const auto& entry : child) {
+    const auto key = entry.first.as<std::string>();
+    merged[key] = merged[key] ? merge(merged[key], entry.second) : YAML::Clone(entry.second);
+  }
+  return merged;
+}
+
+YAML::Node loadWithExtends(const std::filesystem::path& file, int depth) {
+  if (depth > 8) throw ConfigError(file.string() + ": 'extends' chain is too deep (a cycle?)");
+  YAML::Node root;
   try {
-    return Composition(YAML::LoadFile(file.string()), file.string());
+    root = YAML::LoadFile(file.string());
   } catch (const YAML::BadFile&) {
     throw ConfigError(file.string() + ": cannot open composition file");
   } catch (const YAML::Exception& e) {
     throw ConfigError(file.string() + ": not valid YAML: " + e.what());
   }
+  if (!root.IsMap() || !root["extends"]) return root;
+  const auto base_path = file.parent_path() / root["extends"].as<std::string>();
+  YAML::Node base = loadWithExtends(base_path, depth + 1);
+  root.remove("extends");
+  return merge(base, root);
+}
+
+}  // namespace
+
+Composition Composition::load(const std::filesystem::path& file) {
+  return Composition(loadWithExtends(file, 0), file.string());
 }
 
 Composition Composition::parse(const std::string& yaml_text, const std::string& origin) {

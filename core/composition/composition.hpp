@@ -7,6 +7,8 @@
 //
 // Sections (tracking, mapping, ...) hold slots; a slot is a map with `component` and optional `params`.
 // Pipelines ask for the slots they have; `finish()` then rejects any section or slot nobody asked for.
+// `extends: other.yaml` (relative to the file) starts from another composition and overrides it key by key;
+// changing a slot's component replaces that slot whole.
 #pragma once
 
 #include <filesystem>
@@ -27,7 +29,7 @@ struct SlotConfig {
 
 class Composition {
  public:
-  // Throws ConfigError naming the file for unreadable or non-map YAML.
+  // Throws ConfigError naming the file for unreadable or non-map YAML; resolves `extends`.
   static Composition load(const std::filesystem::path& file);
   static Composition parse(const std::string& yaml_text, const std::string& origin = "<string>");
 

@@ -1,5 +1,8 @@
 #include "core/composition/composition.hpp"
 
+#include <filesystem>
+#include <fstream>
+
 #include <gtest/gtest.h>
 
 #include "core/composition/component_registry.hpp"
@@ -128,6 +131,38 @@ TEST(ComponentRegistry, DuplicateRegistrationThrows) {
   auto registry = testRegistry();
   EXPECT_THROW((registry.add<ExtractorSlot, NullExtractor>("null_extractor", "again")), ConfigError);
   EXPECT_EQ(registry.names<ExtractorSlot>().size(), 2u);
+}
+
+}  // namespace
+}  // namespace modslam
+
+namespace modslam {
+namespace {
+
+TEST(Composition, ExtendsOverridesKeyByKeyAndReplacesSwappedSlots) {
+  const auto dir = std::filesystem::temp_directory_path() / "modslam_composition_extends";
+  std::filesystem::create_directories(dir / "configs");
+  {
+    std::ofstream base(dir / "base.yaml");
+    base << "composition: base\n"
+            "tracking:\n"
+            "  extractor: {component: grid_extractor, params: {cells: 3}}\n"
+            "  other: {component: grid_extractor, params: {cells: 2}}\n";
+    std::ofstream child(dir / "configs" / "child.yaml");
+    child << "extends: ../base.yaml\n"
+             "tracking:\n"
+             "  extractor: {params: {cells: 5}}\n"
+             "  other: {component: null_extractor}\n";
+  }
+  auto composition = Composition::load(dir / "configs" / "child.yaml");
+  const auto registry = testRegistry();
+  EXPECT_EQ(composition.name(), "base");
+  EXPECT_EQ(
+      registry.create<ExtractorSlot>(composition.slot("tracking", "extractor"))->extract(GreyImage{2}).size(),
+      10u);
+  // The swapped slot does not inherit the base's parameters (null_extractor would reject `cells`).
+  EXPECT_NO_THROW(registry.create<ExtractorSlot>(composition.slot("tracking", "other")));
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -1,0 +1,3 @@
+# Synthetic RGB-D sequences rendered by modslam_synth (calibration.yaml travels with the sequence).
+extends: ../compositions/orbslam2.yaml
+camera: {calibration: dataset}

@@ -1,0 +1,46 @@
+// The content of the ORB-SLAM2-style map store: keyframes (stored Samples) and map points (Landmarks) with
+// their C5 observations both ways, and the C6 covisibility graph and spanning tree. A KeyframeMap value is
+// immutable once published; it is copied by structural sharing (PersistentTable), so a version costs only
+// what changed. Readers (tracking, loop closing, the DDS publisher) hold one as long as they like.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "core/concurrency/persistent_table.hpp"
+#include "core/correspondence/correspondences.hpp"
+#include "core/entities/landmark.hpp"
+#include "core/entities/sample.hpp"
+
+namespace modslam {
+
+struct CovisibleKeyframe {
+  SampleId id;
+  int shared_landmarks = 0;  // the C6 covisibility weight
+};
+
+struct Keyframe {
+  Sample sample;
+  // C5 from the keyframe side: per feature index, the landmark it observes (invalid id if none). Shared
+  // between versions until the keyframe's observations change.
+  std::shared_ptr<const std::vector<LandmarkId>> landmarks;
+  // C6 covisibility edges, strongest first.
+  std::vector<CovisibleKeyframe> covisible;
+  SampleId parent;  // spanning tree (invalid for the first keyframe)
+};
+
+struct MapPoint {
+  Landmark landmark;
+  std::vector<C5LandmarkSample> observations;  // C5 from the landmark side
+};
+
+struct KeyframeMap {
+  PersistentTable<SampleId, Keyframe> keyframes;
+  PersistentTable<LandmarkId, MapPoint> points;
+  SampleId newest_keyframe;
+
+  std::shared_ptr<const Keyframe> keyframe(SampleId id) const { return keyframes.get(id); }
+  std::shared_ptr<const MapPoint> point(LandmarkId id) const { return points.get(id); }
+};
+
+}  // namespace modslam

@@ -1,0 +1,64 @@
+// Role C (C2 feature-landmark): projects landmarks into a frame with a predicted pose and matches each to the
+// most similar feature near its projection.
+// Inputs: the frame's features and their FeatureGrid, the camera (and bf for the right-image check), the
+// predicted T_world_camera, candidate landmarks (position, descriptor, predicted scale: the octave it was
+// last seen at, or its distance range), features already taken, and the search radius in level-0 pixels.
+// Output: CorrespondenceSet<C2FeatureLandmark>, at most one landmark per feature.
+// Parameters: max_descriptor_distance (100 of 256 bits), ratio (0.8, best vs second best on the same
+// octave), check_orientation (true: keep the dominant rotation bins when previous angles are known),
+// min_viewing_cos (0.5: the landmark must be seen within 60 degrees of its mean viewing direction).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "components/features/feature_grid.hpp"
+#include "core/camera/pinhole_camera.hpp"
+#include "core/composition/component_registry.hpp"
+#include "core/roles/roles.hpp"
+
+namespace modslam {
+
+struct ProjectionCandidate {
+  LandmarkId landmark;
+  Eigen::Vector3d position_world = Eigen::Vector3d::Zero();
+  const std::uint8_t* descriptor = nullptr;  // 32 bytes, valid for the duration of the call
+  int previous_octave = -1;                  // octave in the frame it was last matched in, if any
+  float previous_angle_deg = -1;             // keypoint angle there, for the rotation-consistency check
+  double max_distance = 0;                   // scale-invariance range; 0 when unknown
+  double min_distance = 0;
+  Eigen::Vector3d viewing_direction = Eigen::Vector3d::Zero();  // zero when unknown
+};
+
+struct ProjectionMatchInput {
+  const FeatureSet* features = nullptr;
+  const FeatureGrid* grid = nullptr;
+  const PinholeCamera* camera = nullptr;
+  double bf = 0;
+  SE3 T_world_camera;
+  const std::vector<ProjectionCandidate>* candidates = nullptr;
+  const std::vector<bool>* feature_taken = nullptr;  // optional: features that must not be matched again
+  float radius = 7.0f;
+};
+
+class ProjectionMatcher : public CComponent<ProjectionMatchInput, C2FeatureLandmark> {
+ public:
+  struct Options {
+    int max_descriptor_distance = 100;
+    float ratio = 0.8f;
+    bool check_orientation = true;
+    double min_viewing_cos = 0.5;
+  };
+  explicit ProjectionMatcher(const Options& options) : options_(options) {}
+  explicit ProjectionMatcher(Parameters& parameters);
+
+  CorrespondenceSet<C2FeatureLandmark> match(const ProjectionMatchInput& input) override;
+
+  static void registerWith(ComponentRegistry& registry);
+
+ private:
+  Options options_;
+  std::vector<FeatureIndex> nearby_;  // reused per query
+};
+
+}  // namespace modslam

@@ -1,0 +1,20 @@
+// Hands out dense, unique ids from any thread (tracking creates landmarks from depth, mapping creates them by
+// triangulation). Dense ids keep the map's PersistentTable chunks full.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+
+namespace modslam {
+
+template <class IdType>
+class IdAllocator {
+ public:
+  IdType next() { return IdType(next_.fetch_add(1, std::memory_order_relaxed)); }
+  std::uint64_t allocated() const { return next_.load(std::memory_order_relaxed); }
+
+ private:
+  std::atomic<std::uint64_t> next_{0};
+};
+
+}  // namespace modslam
