@@ -42,6 +42,13 @@ elseif(NOT MODSLAM_SANITIZER STREQUAL "")
   message(FATAL_ERROR "MODSLAM_SANITIZER must be '', 'address' or 'thread', not '${MODSLAM_SANITIZER}'")
 endif()
 
+# Binary-descriptor matching is a popcount loop; every x86-64 CPU since 2008 has the instruction, but the
+# baseline ABI does not assume it (std::popcount would become a library call). ARM64 has it natively.
+option(MODSLAM_X86_POPCNT "Use the POPCNT instruction on x86-64" ON)
+if(MODSLAM_X86_POPCNT AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  add_compile_options(-mpopcnt)
+endif()
+
 # Output binaries in one place so scripts find them regardless of the source folder they come from.
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 

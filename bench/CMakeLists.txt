@@ -5,4 +5,6 @@ foreach(bench_source ${MODSLAM_BENCH_SOURCES})
   get_filename_component(bench_name ${bench_source} NAME_WE)
   add_executable(${bench_name} ${bench_source})
   target_link_libraries(${bench_name} PRIVATE modslam_services benchmark::benchmark modslam_warnings)
+  target_compile_definitions(${bench_name} PRIVATE MODSLAM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+                                                   MODSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()

@@ -1,0 +1,37 @@
+#include "components/features/orb_descriptor.hpp"
+
+#include <algorithm>
+#include <limits>
+#include <stdexcept>
+#include <vector>
+
+namespace modslam {
+
+std::size_t distinctiveDescriptorIndex(std::span<const std::uint8_t* const> descriptors) {
+  const std::size_t n = descriptors.size();
+  if (n == 0) throw std::invalid_argument("distinctiveDescriptorIndex: empty descriptor set");
+  if (n <= 2) return 0;  // with one or two descriptors every choice has the same median distance
+
+  std::vector<int> distances(n * n, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = i + 1; j < n; ++j)
+      distances[i * n + j] = distances[j * n + i] = orbDistance(descriptors[i], descriptors[j]);
+
+  std::size_t best = 0;
+  int best_median = std::numeric_limits<int>::max();
+  std::vector<int> row(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    // Every row holds its own zero distance, always the smallest, so each row's median is the same order
+    // statistic of its distances to the others and the rows compare fairly.
+    std::copy_n(distances.begin() + static_cast<std::ptrdiff_t>(i * n), n, row.begin());
+    auto middle = row.begin() + static_cast<std::ptrdiff_t>((n - 1) / 2);
+    std::nth_element(row.begin(), middle, row.end());
+    if (*middle < best_median) {
+      best_median = *middle;
+      best = i;
+    }
+  }
+  return best;
+}
+
+}  // namespace modslam

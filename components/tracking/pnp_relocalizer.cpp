@@ -1,0 +1,260 @@
+#include "components/tracking/pnp_relocalizer.hpp"
+
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
+#include <functional>
+#include <limits>
+#include <string>
+#include <tuple>
+
+#include <opencv2/calib3d.hpp>
+
+#include "core/composition/component_registry.hpp"
+
+namespace modslam {
+
+namespace {
+
+constexpr int kDescriptorBytes = 32;  // 256-bit binary descriptors (orb256 and alike)
+
+// RANSAC settings: 4 px is a generous bound at fine octaves and still separates random matches; the iteration
+// cap only binds at inlier ratios below ~30%, since OpenCV lowers it adaptively as inliers are found.
+constexpr float kPnpReprojectionErrorPx = 4.0f;
+constexpr double kPnpConfidence = 0.99;
+constexpr int kPnpMaxIterations = 1000;
+
+int hamming256(const std::uint8_t* a, const std::uint8_t* b) {
+  int distance = 0;
+  for (int word = 0; word < kDescriptorBytes / 8; ++word) {
+    std::uint64_t x, y;  // memcpy: descriptor rows carry no alignment guarantee
+    std::memcpy(&x, a + 8 * word, 8);
+    std::memcpy(&y, b + 8 * word, 8);
+    distance += __builtin_popcountll(x ^ y);
+  }
+  return distance;
+}
+
+bool hasBinary256Descriptors(const FeatureSet& features) {
+  return features.descriptors.type() == CV_8UC1 && features.descriptors.cols == kDescriptorBytes &&
+         static_cast<std::size_t>(features.descriptors.rows) == features.size();
+}
+
+struct DescriptorMatch {
+  FeatureIndex frame_feature = 0;
+  FeatureIndex keyframe_feature = 0;
+  int distance = 0;
+};
+
+// For every frame feature, its nearest keyframe feature with a landmark, kept when it passes the absolute
+// bound and the ratio test; a keyframe feature claimed by several frame features keeps the closest one.
+std::vector<DescriptorMatch> matchDescriptors(const FeatureSet& frame,
+                                              const RelocalizationCandidate& candidate,
+                                              const PnpRelocalizer::Options& options) {
+  const FeatureSet& keyframe = *candidate.features;
+  std::vector<FeatureIndex> with_landmark;
+  for (FeatureIndex i = 0; i < keyframe.size(); ++i)
+    if (candidate.landmark_world[i]) with_landmark.push_back(i);
+
+  constexpr int kNone = -1;
+  std::vector<int> match_of_keyframe_feature(keyframe.size(), kNone);
+  std::vector<DescriptorMatch> matches;
+  for (FeatureIndex f = 0; f < frame.size(); ++f) {
+    const std::uint8_t* query = frame.descriptors.ptr<std::uint8_t>(static_cast<int>(f));
+    int best = std::numeric_limits<int>::max(), second = std::numeric_limits<int>::max();
+    FeatureIndex best_index = 0;
+    for (const FeatureIndex k : with_landmark) {
+      const int d = hamming256(query, keyframe.descriptors.ptr<std::uint8_t>(static_cast<int>(k)));
+      if (d < best) {
+        second = best;
+        best = d;
+        best_index = k;
+      } else if (d < second) {
+        second = d;
+      }
+    }
+    if (best > options.max_descriptor_distance) continue;
+    if (second != std::numeric_limits<int>::max() && best >= options.ratio * second) continue;
+    int& claimed = match_of_keyframe_feature[best_index];
+    if (claimed == kNone) {
+      claimed = static_cast<int>(matches.size());
+      matches.push_back({f, best_index, best});
+    } else if (best < matches[static_cast<std::size_t>(claimed)].distance) {
+      matches[static_cast<std::size_t>(claimed)] = {f, best_index, best};
+    }
+  }
+  return matches;
+}
+
+// How far one candidate got, for the failure reason when none succeeds.
+struct CandidateOutcome {
+  SampleId id;
+  std::size_t matches = 0;
+  std::size_t pnp_inliers = 0;
+  std::size_t refined_inliers = 0;
+  std::string problem;
+
+  auto progress() const { return std::tie(refined_inliers, pnp_inliers, matches); }
+  std::string describe() const {
+    std::string text = "keyframe " + (id.valid() ? std::to_string(id.value) : std::string("?")) + ": ";
+    if (!problem.empty()) return text + problem;
+    return text + std::to_string(matches) + " descriptor matches, " + std::to_string(pnp_inliers) +
+           " PnP inliers, " + std::to_string(refined_inliers) + " inliers after refinement";
+  }
+};
+
+using ConfigKeyPath = std::function<std::string(const std::string&)>;
+
+PnpRelocalizer::Options validated(const PnpRelocalizer::Options& o, const ConfigKeyPath& key_path) {
+  const auto fail = [&](const std::string& key, const std::string& expectation) {
+    throw ConfigError(key_path(key) + ": must be " + expectation);
+  };
+  if (o.max_candidates < 1) fail("max_candidates", "an integer >= 1");
+  if (!(o.ratio > 0 && o.ratio <= 1)) fail("ratio", "a number in (0, 1]");
+  if (o.max_descriptor_distance < 0 || o.max_descriptor_distance > 8 * kDescriptorBytes)
+    fail("max_descriptor_distance", "an integer in [0, 256]");
+  // EPnP inside RANSAC draws five points.
+  if (o.min_pnp_inliers < 5) fail("min_pnp_inliers", "an integer >= 5");
+  if (o.min_final_inliers < 3) fail("min_final_inliers", "an integer >= 3");
+  return o;
+}
+
+PnpRelocalizer::Options readOptions(Parameters& p) {
+  PnpRelocalizer::Options o;
+  o.max_candidates = p.get<int>("max_candidates", o.max_candidates);
+  o.ratio = p.get<double>("ratio", o.ratio);
+  o.max_descriptor_distance = p.get<int>("max_descriptor_distance", o.max_descriptor_distance);
+  o.min_pnp_inliers = p.get<int>("min_pnp_inliers", o.min_pnp_inliers);
+  o.min_final_inliers = p.get<int>("min_final_inliers", o.min_final_inliers);
+  return validated(o, [&](const std::string& key) { return p.keyPath(key); });
+}
+
+PoseOptimizer::Options refinerOptions(const PnpRelocalizer::Options& options) {
+  PoseOptimizer::Options refiner;
+  refiner.min_inliers = options.min_final_inliers;
+  return refiner;
+}
+
+SamplePoseEstimate failure(std::string reason) {
+  SamplePoseEstimate result;
+  result.failure_reason = std::move(reason);
+  return result;
+}
+
+}  // namespace
+
+PnpRelocalizer::PnpRelocalizer(Parameters& parameters) : PnpRelocalizer(readOptions(parameters)) {}
+
+PnpRelocalizer::PnpRelocalizer(const Options& options)
+    : options_(validated(options, [](const std::string& key) { return "pnp_relocalizer." + key; })),
+      refiner_(refinerOptions(options_)) {}
+
+void PnpRelocalizer::registerWith(ComponentRegistry& registry) {
+  registry.add<XComponent<RelocalizationInput>, PnpRelocalizer>(
+      "pnp_relocalizer",
+      "relocalisation: Hamming matching to candidate keyframes, EPnP RANSAC, robust refinement");
+}
+
+SamplePoseEstimate PnpRelocalizer::estimate(const RelocalizationInput& input) {
+  if (!input.frame) return failure("no frame features given");
+  const FeatureSet& frame = *input.frame;
+  if (!hasBinary256Descriptors(frame))
+    return failure("frame descriptors are not one 256-bit binary row (CV_8UC1, 32 columns) per feature");
+  if (input.candidates.empty()) return failure("no relocalisation candidates");
+
+  const cv::Matx33d intrinsics(input.camera.fx(), 0, input.camera.cx(), 0, input.camera.fy(),
+                               input.camera.cy(), 0, 0, 1);
+  const std::size_t tried =
+      std::min(input.candidates.size(), static_cast<std::size_t>(options_.max_candidates));
+  CandidateOutcome best;
+  bool have_best = false;
+  for (std::size_t c = 0; c < tried; ++c) {
+    const RelocalizationCandidate& candidate = input.candidates[c];
+    CandidateOutcome outcome;
+    outcome.id = candidate.id;
+    const auto consider = [&] {
+      if (!have_best || outcome.progress() > best.progress()) best = outcome;
+      have_best = true;
+    };
+    if (!candidate.features || !hasBinary256Descriptors(*candidate.features) ||
+        candidate.landmark_world.size() != candidate.features->size()) {
+      outcome.problem = "malformed candidate (needs 256-bit descriptors and one landmark entry per feature)";
+      consider();
+      continue;
+    }
+    if (candidate.features->descriptor_kind != frame.descriptor_kind) {
+      outcome.problem = "descriptor kind '" + candidate.features->descriptor_kind +
+                        "' differs from the frame's '" + frame.descriptor_kind + "'";
+      consider();
+      continue;
+    }
+
+    const std::vector<DescriptorMatch> matches = matchDescriptors(frame, candidate, options_);
+    outcome.matches = matches.size();
+    // Neither PnP nor the final test can pass with fewer matches than they need inliers.
+    if (matches.size() <
+        static_cast<std::size_t>(std::max(options_.min_pnp_inliers, options_.min_final_inliers))) {
+      consider();
+      continue;
+    }
+
+    std::vector<cv::Point3d> object_points;
+    std::vector<cv::Point2d> image_points;
+    object_points.reserve(matches.size());
+    image_points.reserve(matches.size());
+    for (const DescriptorMatch& m : matches) {
+      const Eigen::Vector3d& p = *candidate.landmark_world[m.keyframe_feature];
+      const Eigen::Vector2f& pixel = frame.keypoints[m.frame_feature].undistorted;
+      object_points.emplace_back(p.x(), p.y(), p.z());
+      image_points.emplace_back(pixel.x(), pixel.y());
+    }
+    cv::Vec3d rvec, tvec;
+    std::vector<int> pnp_inliers;
+    const bool solved = cv::solvePnPRansac(object_points, image_points, intrinsics, cv::noArray(), rvec, tvec,
+                                           false, kPnpMaxIterations, kPnpReprojectionErrorPx, kPnpConfidence,
+                                           pnp_inliers, cv::SOLVEPNP_EPNP);
+    outcome.pnp_inliers = solved ? pnp_inliers.size() : 0;
+    if (outcome.pnp_inliers < static_cast<std::size_t>(options_.min_pnp_inliers)) {
+      consider();
+      continue;
+    }
+
+    cv::Matx33d rotation;
+    cv::Rodrigues(rvec, rotation);
+    Eigen::Matrix3d R_camera_world;
+    for (int r = 0; r < 3; ++r)
+      for (int col = 0; col < 3; ++col)
+        R_camera_world(r, col) = rotation(r, col);
+    const SE3 T_camera_world(R_camera_world, Eigen::Vector3d(tvec[0], tvec[1], tvec[2]));
+
+    // Refine over every descriptor match, not only RANSAC's: the octave-aware chi-square test can take back
+    // coarse-octave matches that the flat pixel threshold rejected. Landmark ids are not needed by the
+    // optimiser (it reads feature indices and positions), so the C2 items leave them unset.
+    CorrespondenceSet<C2FeatureLandmark> c2;
+    std::vector<Eigen::Vector3d> positions;
+    c2.items.reserve(matches.size());
+    positions.reserve(matches.size());
+    for (const DescriptorMatch& m : matches) {
+      c2.items.push_back({m.frame_feature, LandmarkId(), static_cast<float>(m.distance)});
+      positions.push_back(*candidate.landmark_world[m.keyframe_feature]);
+    }
+    SamplePoseEstimate refined = refiner_.estimate(PoseOptimizationInput{
+        &frame, &c2, std::move(positions), input.camera, input.bf, T_camera_world.inverse()});
+    outcome.refined_inliers = refined.inliers;
+    if (!refined.valid) {
+      consider();
+      continue;
+    }
+
+    // Re-index the mask from "per match" to "per frame feature": the relocaliser's input has no match list.
+    std::vector<bool> per_feature(frame.size(), false);
+    for (std::size_t i = 0; i < matches.size(); ++i)
+      per_feature[matches[i].frame_feature] = refined.inlier_mask[i];
+    refined.inlier_mask = std::move(per_feature);
+    return refined;
+  }
+  return failure("no candidate gave a pose (" + std::to_string(tried) + " tried; best " + best.describe() +
+                 ")");
+}
+
+}  // namespace modslam

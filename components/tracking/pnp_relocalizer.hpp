@@ -1,0 +1,73 @@
+// PnpRelocalizer — role X: a pose for a lost frame, with no pose prior, from candidate keyframes.
+// Registered as "pnp_relocalizer".
+//
+//   inputs:     RelocalizationInput: the frame's features, candidate keyframes (most promising first) with
+//               the world position of the landmark behind each of their features, the ideal camera, bf.
+//   output:     SamplePoseEstimate: T_world_camera with covariance; `inlier_mask` is indexed by the frame's
+//               features (true: matched to a landmark of the accepted keyframe and consistent with the pose).
+//   parameters: max_candidates (5), ratio (0.75), max_descriptor_distance (50), min_pnp_inliers (30),
+//               min_final_inliers (50).
+//
+// Per candidate, until one succeeds: brute-force Hamming matching of the frame's 256-bit descriptors against
+// the candidate's landmark features (Lowe ratio test, absolute bound, one frame feature per landmark), EPnP
+// in RANSAC on the 3-D/2-D pairs, then the robust PoseOptimizer over all pairs from the RANSAC pose. The pose
+// is accepted when enough pairs survive the refinement.
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "components/tracking/pose_optimizer.hpp"
+#include "core/camera/pinhole_camera.hpp"
+#include "core/composition/parameters.hpp"
+#include "core/entities/feature.hpp"
+#include "core/entities/ids.hpp"
+#include "core/roles/roles.hpp"
+
+namespace modslam {
+
+class ComponentRegistry;
+
+// A keyframe that may see the lost frame's scene. `landmark_world[i]` is the world position of the landmark
+// observed by feature i of `features`, or nullopt when that feature has none.
+struct RelocalizationCandidate {
+  SampleId id;
+  const FeatureSet* features = nullptr;
+  std::vector<std::optional<Eigen::Vector3d>> landmark_world;
+};
+
+struct RelocalizationInput {
+  const FeatureSet* frame = nullptr;
+  std::vector<RelocalizationCandidate> candidates;  // tried in order, e.g. most recent or best scored first
+  PinholeCamera camera;  // ideal (undistorted) pinhole camera of the left/colour image
+  double bf = 0;         // baseline * fx, for the stereo residual of the refinement
+};
+
+class PnpRelocalizer : public XComponent<RelocalizationInput> {
+ public:
+  struct Options {
+    int max_candidates = 5;
+    double ratio = 0.75;               // best distance must be below ratio * second best
+    int max_descriptor_distance = 50;  // bits of 256
+    int min_pnp_inliers = 30;
+    int min_final_inliers = 50;
+  };
+
+  // Both throw ConfigError naming the offending key.
+  explicit PnpRelocalizer(Parameters& parameters);
+  explicit PnpRelocalizer(const Options& options);
+
+  SamplePoseEstimate estimate(const RelocalizationInput& input) override;
+
+  const Options& options() const { return options_; }
+
+  static void registerWith(ComponentRegistry& registry);
+
+ private:
+  Options options_;
+  PoseOptimizer refiner_;  // its min_inliers is min_final_inliers, so its verdict is the acceptance test
+};
+
+}  // namespace modslam
