@@ -17,7 +17,8 @@ function(modslam_test_folder area)
   target_link_libraries(${target} PRIVATE modslam_services GTest::gtest_main modslam_warnings)
   target_compile_definitions(${target} PRIVATE
     MODSLAM_SHARED_DATA_DIR="${MODSLAM_SHARED_DATA_DIR}"
-    MODSLAM_BINARY_DIR="${CMAKE_BINARY_DIR}")
+    MODSLAM_BINARY_DIR="${CMAKE_BINARY_DIR}"
+    MODSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(${target} TEST_PREFIX "${area}." PROPERTIES LABELS "${area};${ARG_LABELS}"
                        DISCOVERY_TIMEOUT 60)
 endfunction()

@@ -1,0 +1,43 @@
+#include "components/component_catalogue.hpp"
+
+#include "components/features/orb_extractor.hpp"
+#include "components/features/rgbd_depth_association.hpp"
+#include "components/features/stereo_depth_association.hpp"
+#include "components/storage/keyframe_map_store.hpp"
+#include "components/tracking/depth_landmark_creator.hpp"
+#include "components/tracking/keyframe_decider.hpp"
+#include "components/tracking/motion_model.hpp"
+#include "components/tracking/pnp_relocalizer.hpp"
+#include "components/tracking/pose_optimizer.hpp"
+#include "components/tracking/projection_matcher.hpp"
+
+namespace modslam {
+
+void registerBuiltinComponents(ComponentRegistry& registry) {
+  // F
+  OrbExtractor::registerWith(registry);
+  RgbdDepthAssociation::registerWith(registry);
+  StereoDepthAssociation::registerWith(registry);
+  // X
+  MotionModel::registerWith(registry);
+  PoseOptimizer::registerWith(registry);
+  PnpRelocalizer::registerWith(registry);
+  DepthLandmarkCreator::registerWith(registry);
+  // C
+  ProjectionMatcher::registerWith(registry);
+  // DM
+  KeyframeDecider::registerWith(registry);
+  // DS
+  KeyframeMapStore::registerWith(registry);
+}
+
+const ComponentRegistry& builtinComponents() {
+  static const ComponentRegistry registry = [] {
+    ComponentRegistry r;
+    registerBuiltinComponents(r);
+    return r;
+  }();
+  return registry;
+}
+
+}  // namespace modslam

@@ -1,0 +1,119 @@
+#include "services/pipeline/dataset_runner.hpp"
+
+#include <fstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "core/logging/log.hpp"
+#include "services/reporting/latency_statistics.hpp"
+
+namespace modslam {
+
+namespace {
+using namespace std::chrono_literals;
+
+constexpr Stage kReportedStages[] = {Stage::kDequeued,        Stage::kFeaturesDone,    Stage::kMotionTracked,
+                                     Stage::kLocalMapTracked, Stage::kKeyframeDecided, Stage::kPosePublished};
+}  // namespace
+
+DatasetRunResult runOnDataset(const Dataset& dataset, Composition& composition,
+                              const ComponentRegistry& registry, const CameraCalibration& calibration,
+                              const DatasetRunOptions& options) {
+  PipelineOverrides overrides;
+  overrides.sequential = options.sequential;
+  // Offline, every frame must be tracked: the reader waits for tracking instead of dropping frames.
+  if (!options.realtime) overrides.input_policy = OverflowPolicy::kBlock;
+  overrides.result_policy = OverflowPolicy::kBlock;
+  SlamPipeline pipeline(composition, registry, calibration, overrides);
+  composition.finish();
+  pipeline.start();
+
+  DatasetRunResult run;
+  std::atomic<bool> feeding_done{false};
+  std::thread collector([&] {
+    while (true) {
+      auto result = pipeline.nextResult(20ms);
+      if (result) {
+        run.results.push_back(std::move(*result));
+        continue;
+      }
+      if (feeding_done.load()) break;
+    }
+  });
+
+  const auto start = SteadyClock::now();
+  const std::size_t end = options.max_frames
+                              ? std::min(dataset.size(), options.first_frame + options.max_frames)
+                              : dataset.size();
+  const double first_stamp = end > options.first_frame ? dataset.stamp(options.first_frame) : 0.0;
+  for (std::size_t i = options.first_frame; i < end; ++i) {
+    SensorFrame frame = dataset.load(i);
+    if (options.modify_frame) options.modify_frame(i, frame);
+    if (options.realtime)
+      std::this_thread::sleep_until(start +
+                                    std::chrono::duration_cast<SteadyClock::duration>(
+                                        std::chrono::duration<double>(dataset.stamp(i) - first_stamp)));
+    pipeline.submit(std::move(frame));
+    ++run.frames_submitted;
+  }
+  pipeline.stop();
+  feeding_done = true;
+  collector.join();
+  run.wall_seconds = std::chrono::duration<double>(SteadyClock::now() - start).count();
+
+  for (const auto& r : run.results)
+    if (r.pose_valid) run.trajectory.push_back({r.stamp, r.T_world_camera});
+  run.counters = pipeline.counters();
+  run.map = pipeline.map();
+  run.map->value.keyframes.forEach([&](const auto& keyframe) {
+    run.keyframes.push_back(
+        {keyframe->sample.stamp, pipeline.toCalibratedCamera(keyframe->sample.T_world_camera)});
+  });
+  return run;
+}
+
+nlohmann::json timingsJson(const DatasetRunResult& run) {
+  nlohmann::json frames = nlohmann::json::array();
+  std::map<std::string, std::vector<double>> per_stage;
+  std::vector<double> end_to_end;
+  for (const auto& r : run.results) {
+    nlohmann::json f = {
+        {"sequence", r.sequence}, {"stamp", r.stamp},       {"state", trackingStateName(r.state)},
+        {"keyframe", r.keyframe}, {"features", r.features}, {"inliers", r.inliers}};
+    for (const Stage stage : kReportedStages)
+      if (const auto ms = r.trace.stageMilliseconds(stage)) {
+        f[std::string(stageName(stage)) + "_ms"] = *ms;
+        per_stage[std::string(stageName(stage))].push_back(*ms);
+      }
+    if (const auto tracking = r.trace.millisecondsBetween(Stage::kDequeued, Stage::kPosePublished)) {
+      f["tracking_ms"] = *tracking;
+      per_stage["tracking"].push_back(*tracking);
+    }
+    if (const auto total = r.trace.millisecondsBetween(Stage::kReceived, Stage::kPosePublished)) {
+      f["end_to_end_ms"] = *total;
+      end_to_end.push_back(*total);
+    }
+    frames.push_back(std::move(f));
+  }
+  nlohmann::json summary;
+  for (const auto& [stage, samples] : per_stage)
+    summary[stage] = toJson(summarizeLatency(samples));
+  summary["end_to_end"] = toJson(summarizeLatency(end_to_end));
+  return {{"frames", frames},
+          {"summary_ms", summary},
+          {"frames_submitted", run.frames_submitted},
+          {"frames_tracked", run.trajectory.size()},
+          {"keyframes", run.keyframes.size()},
+          {"wall_seconds", run.wall_seconds}};
+}
+
+void writeRunOutputs(const DatasetRunResult& run, const std::filesystem::path& directory) {
+  std::filesystem::create_directories(directory);
+  writeTumTrajectory(run.trajectory, directory / "trajectory.txt");
+  writeTumTrajectory(run.keyframes, directory / "keyframes.txt");
+  std::ofstream timings(directory / "timings.json");
+  timings << timingsJson(run).dump(1) << "\n";
+}
+
+}  // namespace modslam

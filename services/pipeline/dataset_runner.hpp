@@ -1,0 +1,45 @@
+// Runs the pipeline over a recorded dataset: feeds its frames (as fast as tracking keeps up, or paced at the
+// recorded rate), collects every tracking result, and writes the run's outputs (trajectory.txt,
+// keyframes.txt, timings.json). Used by modslam_run, the tests and the benchmarks.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <nlohmann/json_fwd.hpp>
+#include <vector>
+
+#include "services/datasets/dataset.hpp"
+#include "services/pipeline/slam_pipeline.hpp"
+
+namespace modslam {
+
+struct DatasetRunOptions {
+  bool realtime = false;    // pace frames at the dataset's rate (frames may then be dropped by policy)
+  bool sequential = false;  // tracking and mapping on the caller's thread (deterministic)
+  std::size_t first_frame = 0;
+  std::size_t max_frames = 0;  // 0 = all
+  // Lets a test replace frame i (e.g. a black frame) before it is submitted.
+  std::function<void(std::size_t index, SensorFrame& frame)> modify_frame;
+};
+
+struct DatasetRunResult {
+  std::vector<TrackingResult> results;  // one per submitted frame that reached tracking, in order
+  Trajectory trajectory;                // camera poses of the frames with a valid pose
+  Trajectory keyframes;                 // keyframe poses in the final map version
+  PipelineCounters counters;
+  std::shared_ptr<const Versioned<KeyframeMap>> map;
+  std::size_t frames_submitted = 0;
+  double wall_seconds = 0;
+};
+
+DatasetRunResult runOnDataset(const Dataset& dataset, Composition& composition,
+                              const ComponentRegistry& registry, const CameraCalibration& calibration,
+                              const DatasetRunOptions& options);
+
+// Per-frame stage durations and their summaries, as written to timings.json.
+nlohmann::json timingsJson(const DatasetRunResult& run);
+void writeRunOutputs(const DatasetRunResult& run, const std::filesystem::path& directory);
+
+}  // namespace modslam

@@ -1,0 +1,184 @@
+#include "services/pipeline/slam_pipeline.hpp"
+
+#include <cmath>
+
+#include "core/logging/log.hpp"
+
+namespace modslam {
+
+namespace {
+using namespace std::chrono_literals;
+
+std::shared_ptr<KeyframeMapStore> buildStore(Composition& composition, const ComponentRegistry& registry) {
+  auto store = registry.create<MapStore>(composition.slot("mapping", "store"));
+  auto concrete = std::dynamic_pointer_cast<KeyframeMapStore>(store);
+  if (!concrete) throw ConfigError("mapping.store: the ORB-SLAM2-style pipeline needs keyframe_map_store");
+  return concrete;
+}
+}  // namespace
+
+SlamPipeline::Configuration SlamPipeline::configure(Composition& composition,
+                                                    const PipelineOverrides& overrides) {
+  Parameters p = composition.settings("tracking");
+  Configuration c;
+  const auto positive = [](const int& v) { return v > 0; };
+  const auto policy = [&](const std::string& key, OverflowPolicy fallback) {
+    const auto name = p.get<std::string>(key, overflowPolicyName(fallback));
+    try {
+      return parseOverflowPolicy(name);
+    } catch (const std::invalid_argument& e) {
+      throw ConfigError(p.keyPath(key) + ": " + e.what());
+    }
+  };
+  PipelineOptions& o = c.options;
+  o.input_capacity = p.get<int>("input_queue", int(o.input_capacity), positive, "positive");
+  o.input_policy = policy("input_overflow", o.input_policy);
+  o.result_capacity = p.get<int>("result_queue", int(o.result_capacity), positive, "positive");
+  o.keyframe_capacity = p.get<int>("keyframe_queue", int(o.keyframe_capacity), positive, "positive");
+  c.tracking = TrackingSettings::fromParameters(p);
+  p.finish();
+  if (overrides.input_policy) o.input_policy = *overrides.input_policy;
+  if (overrides.result_policy) o.result_policy = *overrides.result_policy;
+  c.sequential = overrides.sequential;
+  return c;
+}
+
+SlamPipeline::SlamPipeline(Composition& composition, const ComponentRegistry& registry,
+                           const CameraCalibration& calibration, const PipelineOverrides& overrides)
+    : SlamPipeline(composition, registry, calibration, configure(composition, overrides)) {}
+
+SlamPipeline::SlamPipeline(Composition& composition, const ComponentRegistry& registry,
+                           const CameraCalibration& calibration, const Configuration& c)
+    : sequential_(c.sequential),
+      store_(buildStore(composition, registry)),
+      input_(c.options.input_capacity, c.options.input_policy),
+      results_(c.options.result_capacity, c.options.result_policy),
+      keyframes_(c.options.keyframe_capacity, OverflowPolicy::kBlock),
+      tracker_(std::make_unique<Tracker>(TrackingSlots::fromComposition(composition, registry, calibration),
+                                         c.tracking, calibration, *store_, keyframes_, sample_ids_,
+                                         landmark_ids_)) {}
+
+SlamPipeline::~SlamPipeline() {
+  stop();
+}
+
+void SlamPipeline::start() {
+  if (started_) return;
+  started_ = true;
+  if (sequential_) return;
+  // The mapping thread becomes the store's only writer.
+  mapping_thread_ = std::thread([this] { mappingLoop(); });
+  tracking_thread_ = std::thread([this] { trackingLoop(); });
+}
+
+const char* rejectReasonName(RejectReason reason) {
+  switch (reason) {
+    case RejectReason::kInvalidStamp:
+      return "invalid_stamp";
+    case RejectReason::kDuplicateStamp:
+      return "duplicate_stamp";
+    case RejectReason::kOutOfOrderStamp:
+      return "out_of_order_stamp";
+    case RejectReason::kBadFrame:
+      return "bad_frame";
+    case RejectReason::kCount:
+      break;
+  }
+  return "unknown";
+}
+
+void SlamPipeline::reject(RejectReason reason, const std::string& detail) {
+  const std::uint64_t count = ++rejected_[static_cast<std::size_t>(reason)];
+  // Log the first few of each reason, then every 100th, so a flood of bad input cannot flood the log.
+  if (count <= 3 || count % 100 == 0)
+    log::get("pipeline")->warn("rejected input ({}, {} so far): {}", rejectReasonName(reason), count, detail);
+}
+
+bool SlamPipeline::submit(SensorFrame frame) {
+  TracedFrame traced{std::move(frame), {}};
+  traced.trace.stamp(Stage::kReceived);
+  return submit(std::move(traced));
+}
+
+bool SlamPipeline::submit(TracedFrame frame) {
+  const double stamp = stampOf(frame.frame);
+  if (!std::isfinite(stamp)) {
+    reject(RejectReason::kInvalidStamp, "stamp is not finite");
+    return false;
+  }
+  if (last_stamp_ && stamp <= *last_stamp_) {
+    reject(stamp == *last_stamp_ ? RejectReason::kDuplicateStamp : RejectReason::kOutOfOrderStamp,
+           "stamp " + std::to_string(stamp) + " after " + std::to_string(*last_stamp_));
+    return false;
+  }
+  last_stamp_ = stamp;
+  if (sequential_) {
+    process(std::move(frame));
+    return true;
+  }
+  return input_.push(std::move(frame));
+}
+
+void SlamPipeline::process(TracedFrame frame) {
+  frame.trace.stamp(Stage::kDequeued);
+  TrackingResult result = tracker_->track(std::move(frame));
+  if (result.pose_valid)
+    ++tracked_;
+  else if (result.state == TrackingState::kLost)
+    ++lost_;
+  if (result.input_rejected) reject(RejectReason::kBadFrame, result.reason);
+  if (result.keyframe) ++keyframes_inserted_;
+  if (sequential_)
+    while (auto change = keyframes_.tryPop())
+      store_->apply(*change);
+  result.trace.stamp(Stage::kPosePublished);
+  results_.push(std::move(result));
+}
+
+void SlamPipeline::trackingLoop() {
+  while (true) {
+    auto frame = input_.pop(50ms);
+    if (!frame) {
+      if (stopping_.load(std::memory_order_acquire) && input_.depth() == 0) break;
+      continue;
+    }
+    process(std::move(*frame));
+  }
+}
+
+void SlamPipeline::mappingLoop() {
+  while (true) {
+    auto change = keyframes_.pop(50ms);
+    if (!change) {
+      if (keyframes_.closed() && keyframes_.depth() == 0) break;
+      continue;
+    }
+    store_->apply(*change);
+  }
+}
+
+void SlamPipeline::stop() {
+  if (!started_ || stopping_.exchange(true)) return;
+  input_.close();
+  if (tracking_thread_.joinable()) tracking_thread_.join();
+  keyframes_.close();
+  if (mapping_thread_.joinable()) mapping_thread_.join();
+  if (sequential_)
+    while (auto change = keyframes_.tryPop())
+      store_->apply(*change);
+}
+
+PipelineCounters SlamPipeline::counters() const {
+  PipelineCounters c;
+  c.input = input_.counters();
+  c.results = results_.counters();
+  c.keyframes = keyframes_.counters();
+  for (std::size_t r = 0; r < rejected_.size(); ++r)
+    c.rejected[rejectReasonName(static_cast<RejectReason>(r))] = rejected_[r].load();
+  c.tracked = tracked_.load();
+  c.lost = lost_.load();
+  c.keyframes_inserted = keyframes_inserted_.load();
+  return c;
+}
+
+}  // namespace modslam

@@ -1,0 +1,120 @@
+// The ORB-SLAM2-style composition as running threads: the tracking group and the mapping group, joined by
+// bounded lock-free queues, with the map store behind its versioned snapshot interface.
+//
+//   submit() --[input queue]--> tracking thread --[result queue]--> nextResult()
+//                                   |  reads map snapshots
+//                                   +--[keyframe queue, block]--> mapping thread (single writer of the map)
+//
+// `sequential` runs the same stages on the caller's thread (tracking, then mapping drains its queue) for
+// deterministic tests; otherwise each group has its own thread. Inputs that cannot be tracked (wrong type or
+// size, non-increasing stamps) are rejected with a counted reason and never reach the tracker.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "components/storage/keyframe_map_store.hpp"
+#include "core/composition/component_registry.hpp"
+#include "core/composition/composition.hpp"
+#include "core/concurrency/bounded_queue.hpp"
+#include "services/tracking/tracker.hpp"
+
+namespace modslam {
+
+// Queue sizes and policies, from the composition's `tracking.settings` (input_queue, input_overflow,
+// result_queue, keyframe_queue).
+struct PipelineOptions {
+  std::size_t input_capacity = 4;
+  OverflowPolicy input_policy = OverflowPolicy::kDropOldest;  // live cameras: keep the freshest frame
+  std::size_t result_capacity = 64;
+  OverflowPolicy result_policy = OverflowPolicy::kDropOldest;
+  std::size_t keyframe_capacity = 16;  // keyframes are never dropped: tracking waits if mapping lags
+};
+
+// What a caller may change about how the composition runs (not what it computes).
+struct PipelineOverrides {
+  bool sequential = false;
+  std::optional<OverflowPolicy> input_policy;  // offline runs block instead of dropping frames
+  std::optional<OverflowPolicy> result_policy;
+};
+
+enum class RejectReason : std::uint8_t {
+  kInvalidStamp,
+  kDuplicateStamp,
+  kOutOfOrderStamp,
+  kBadFrame,
+  kCount
+};
+const char* rejectReasonName(RejectReason reason);  // "invalid_stamp", ... as the status topic reports them
+
+struct PipelineCounters {
+  QueueCounters input, results, keyframes;
+  std::map<std::string, std::uint64_t> rejected;  // reason name -> count
+  std::uint64_t tracked = 0, lost = 0, keyframes_inserted = 0;
+};
+
+class SlamPipeline {
+ public:
+  SlamPipeline(Composition& composition, const ComponentRegistry& registry,
+               const CameraCalibration& calibration, const PipelineOverrides& overrides = {});
+  ~SlamPipeline();
+  SlamPipeline(const SlamPipeline&) = delete;
+  SlamPipeline& operator=(const SlamPipeline&) = delete;
+
+  void start();
+  // Accepts a frame (stamped `received` now). Returns false if it was rejected or dropped by the queue.
+  bool submit(SensorFrame frame);
+  bool submit(TracedFrame frame);
+  template <class Rep, class Period>
+  std::optional<TrackingResult> nextResult(std::chrono::duration<Rep, Period> timeout) {
+    return results_.pop(timeout);
+  }
+  // Processes everything already accepted, then joins the threads. Idempotent.
+  void stop();
+
+  std::shared_ptr<const Versioned<KeyframeMap>> map() const { return store_->snapshot(); }
+  // Map poses are of the camera as tracked (the rectified left camera for raw stereo rigs); this gives the
+  // pose of the camera as calibrated, the frame ground truth is expressed in.
+  SE3 toCalibratedCamera(const SE3& T_world_tracked) const {
+    return tracker_->toCalibratedCamera(T_world_tracked);
+  }
+  PipelineCounters counters() const;
+
+ private:
+  struct Configuration {
+    PipelineOptions options;
+    TrackingSettings tracking;
+    bool sequential = false;
+  };
+  static Configuration configure(Composition& composition, const PipelineOverrides& overrides);
+  SlamPipeline(Composition& composition, const ComponentRegistry& registry,
+               const CameraCalibration& calibration, const Configuration& configuration);
+
+  void trackingLoop();
+  void mappingLoop();
+  void process(TracedFrame frame);
+  void reject(RejectReason reason, const std::string& detail);
+
+  const bool sequential_;
+  std::shared_ptr<KeyframeMapStore> store_;
+  IdAllocator<SampleId> sample_ids_;
+  IdAllocator<LandmarkId> landmark_ids_;
+  BoundedQueue<TracedFrame> input_;
+  BoundedQueue<TrackingResult> results_;
+  BoundedQueue<MapChange> keyframes_;
+  std::unique_ptr<Tracker> tracker_;
+  std::thread tracking_thread_, mapping_thread_;
+  std::atomic<bool> stopping_{false};
+  bool started_ = false;
+
+  std::optional<double> last_stamp_;  // submit() is called from one producer thread
+  std::array<std::atomic<std::uint64_t>, static_cast<std::size_t>(RejectReason::kCount)> rejected_{};
+  std::atomic<std::uint64_t> tracked_{0}, lost_{0}, keyframes_inserted_{0};
+};
+
+}  // namespace modslam

@@ -1,0 +1,105 @@
+// modslam_run: runs a composition in-process, with its real threads and queues, over a recorded dataset and
+// writes OUT/trajectory.txt, OUT/keyframes.txt, OUT/timings.json (and OUT/evaluation.json when the dataset
+// has ground truth).
+#include <fstream>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "components/component_catalogue.hpp"
+#include "core/logging/log.hpp"
+#include "services/evaluation/trajectory_evaluation.hpp"
+#include "services/pipeline/dataset_runner.hpp"
+#include "services/reporting/latency_statistics.hpp"
+
+using namespace modslam;
+
+namespace {
+
+// The config's `camera.calibration`: "dataset" (use what the dataset carries) or a calibration YAML path
+// relative to the config file.
+std::filesystem::path calibrationFromConfig(Composition& composition, const std::filesystem::path& config) {
+  const YAML::Node camera = composition.raw("camera");
+  if (!camera || !camera["calibration"]) return {};
+  const auto value = camera["calibration"].as<std::string>();
+  if (value == "dataset") return {};
+  return config.parent_path() / value;
+}
+
+void printSummary(const DatasetRunResult& run, const nlohmann::json& timings) {
+  std::map<std::string, int> states;
+  for (const auto& r : run.results)
+    ++states[trackingStateName(r.state)];
+  std::cout << "frames: " << run.frames_submitted << " submitted, " << run.results.size() << " processed, "
+            << run.trajectory.size() << " with a pose";
+  for (const auto& [state, count] : states)
+    std::cout << ", " << state << " " << count;
+  std::cout << "\nkeyframes: " << run.keyframes.size() << ", map points: " << run.map->value.points.size()
+            << ", wall time " << run.wall_seconds << " s ("
+            << (run.wall_seconds > 0 ? double(run.results.size()) / run.wall_seconds : 0.0) << " fps)\n";
+  std::cout << "timing (ms)           p50      p90      p99      max\n";
+  for (const char* stage :
+       {"features", "motion_tracking", "local_map", "keyframe_decision", "tracking", "end_to_end"}) {
+    if (!timings["summary_ms"].contains(stage)) continue;
+    const auto& s = timings["summary_ms"][stage];
+    std::printf("  %-18s %8.2f %8.2f %8.2f %8.2f\n", stage, s["p50_ms"].get<double>(),
+                s["p90_ms"].get<double>(), s["p99_ms"].get<double>(), s["max_ms"].get<double>());
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Run a modslam composition over a recorded dataset (TUM RGB-D, EuRoC, KITTI, synthetic)"};
+  std::string config, dataset_dir, out_dir, calibration_override, log_level = "info";
+  bool realtime = false, sequential = false;
+  std::size_t max_frames = 0, first_frame = 0;
+  app.add_option("--config", config, "camera/composition config (bringup/config/*.yaml)")->required();
+  app.add_option("--dataset", dataset_dir, "dataset folder")->required();
+  app.add_option("--out", out_dir, "output folder")->required();
+  app.add_option("--calibration", calibration_override, "calibration YAML overriding config and dataset");
+  app.add_flag("--realtime", realtime, "pace frames at the dataset's rate (frames may be dropped)");
+  app.add_flag("--sequential", sequential, "run all groups on one thread (deterministic)");
+  app.add_option("--first-frame", first_frame, "skip frames before this index");
+  app.add_option("--max-frames", max_frames, "process at most this many frames (0 = all)");
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off");
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    log::configure(log_level);
+    Composition composition = Composition::load(config);
+    std::filesystem::path calibration_path = calibrationFromConfig(composition, config);
+    if (!calibration_override.empty()) calibration_path = calibration_override;
+    const auto dataset = openDataset(dataset_dir, calibration_path);
+    const CameraCalibration calibration = dataset->calibration();
+
+    DatasetRunOptions options;
+    options.realtime = realtime;
+    options.sequential = sequential;
+    options.first_frame = first_frame;
+    options.max_frames = max_frames;
+    const DatasetRunResult run =
+        runOnDataset(*dataset, composition, builtinComponents(), calibration, options);
+    writeRunOutputs(run, out_dir);
+    printSummary(run, timingsJson(run));
+
+    if (!dataset->groundTruth().empty() && run.trajectory.size() >= kMinimumMatchedPoses) {
+      const auto evaluation = evaluateTrajectory(dataset->groundTruth(), run.trajectory, EvaluationOptions{});
+      std::ofstream(std::filesystem::path(out_dir) / "evaluation.json") << toJson(evaluation).dump(1) << "\n";
+      std::printf(
+          "accuracy: ATE RMSE %.2f cm (median %.2f, max %.2f) over %zu matched poses; "
+          "RPE(1 s) %.2f cm, %.3f deg\n",
+          100 * evaluation.ate_m.rmse, 100 * evaluation.ate_m.median, 100 * evaluation.ate_m.max,
+          evaluation.matched_poses, 100 * evaluation.rpe_translation_m.rmse,
+          evaluation.rpe_rotation_deg.rmse);
+    } else if (dataset->groundTruth().empty()) {
+      std::cout << "accuracy: the dataset has no ground truth\n";
+    }
+    std::cout << "outputs in " << out_dir << "\n";
+  } catch (const std::exception& e) {
+    std::cerr << "modslam_run: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

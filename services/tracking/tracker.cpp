@@ -1,0 +1,552 @@
+#include "services/tracking/tracker.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <future>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/logging/log.hpp"
+
+namespace modslam {
+
+namespace {
+
+bool inFrustum(const Landmark& lm, const SE3& T_camera_world, const Eigen::Vector3d& centre,
+               const PinholeCamera& camera) {
+  const Eigen::Vector3d p = T_camera_world * lm.position_world;
+  const auto pixel = camera.project(p);
+  if (!pixel || !camera.isInImage(*pixel)) return false;
+  const Eigen::Vector3d ray = lm.position_world - centre;
+  const double distance = ray.norm();
+  if (lm.max_distance > 0 && (distance > 1.2 * lm.max_distance || distance < 0.8 * lm.min_distance))
+    return false;
+  return ray.dot(lm.mean_viewing_direction) >= 0.5 * distance;
+}
+
+ProjectionCandidate candidateFrom(const Landmark& lm) {
+  ProjectionCandidate c;
+  c.landmark = lm.id;
+  c.position_world = lm.position_world;
+  c.descriptor = lm.descriptor.ptr<std::uint8_t>(0);
+  c.max_distance = lm.max_distance;
+  c.min_distance = lm.min_distance;
+  c.viewing_direction = lm.mean_viewing_direction;
+  return c;
+}
+
+std::string checkImage(const cv::Mat& image, const PinholeCamera& camera, const char* what) {
+  if (image.empty()) return std::string(what) + " image is empty";
+  if (image.cols != camera.width() || image.rows != camera.height())
+    return std::string(what) + " image is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+           " but the calibration says " + std::to_string(camera.width()) + "x" +
+           std::to_string(camera.height());
+  return "";
+}
+
+}  // namespace
+
+TrackingSlots TrackingSlots::fromComposition(Composition& c, const ComponentRegistry& r,
+                                             const CameraCalibration& calibration) {
+  TrackingSlots s;
+  s.extractor = r.create<FComponent<ImageFeatureInput>>(c.slot("tracking", "extractor"));
+  if (std::holds_alternative<StereoCalibration>(calibration)) {
+    s.right_extractor = r.create<FComponent<ImageFeatureInput>>(c.slot("tracking", "extractor"));
+    s.stereo_depth = r.create<FComponent<StereoDepthInput>>(c.slot("tracking", "stereo_depth"));
+    if (c.hasSlot("tracking", "rgbd_depth")) c.slot("tracking", "rgbd_depth");  // shared config: unused here
+  } else {
+    s.rgbd_depth = r.create<FComponent<RgbdDepthInput>>(c.slot("tracking", "rgbd_depth"));
+    if (c.hasSlot("tracking", "stereo_depth")) c.slot("tracking", "stereo_depth");
+  }
+  s.motion = r.create<XComponent<MotionPredictionInput>>(c.slot("tracking", "motion"));
+  s.matcher = r.create<CComponent<ProjectionMatchInput, C2FeatureLandmark>>(c.slot("tracking", "matcher"));
+  s.pose = r.create<XComponent<PoseOptimizationInput>>(c.slot("tracking", "pose"));
+  s.relocalizer = r.create<XComponent<RelocalizationInput>>(c.slot("tracking", "relocalizer"));
+  s.landmarks = r.create<XComponent<DepthLandmarkInput, LandmarkEstimates>>(c.slot("tracking", "landmarks"));
+  s.keyframes = r.create<DMComponent<KeyframeDecisionInput>>(c.slot("tracking", "keyframes"));
+  return s;
+}
+
+TrackingSettings TrackingSettings::fromParameters(Parameters& p) {
+  TrackingSettings s;
+  const auto positive = [](const int& v) { return v > 0; };
+  const auto positive_f = [](const float& v) { return v > 0; };
+  s.min_initial_depth_features =
+      p.get<int>("min_initial_depth_features", s.min_initial_depth_features, positive, "positive");
+  s.last_frame_radius = p.get<float>("last_frame_radius", s.last_frame_radius, positive_f, "positive");
+  s.local_map_radius = p.get<float>("local_map_radius", s.local_map_radius, positive_f, "positive");
+  s.min_motion_matches = p.get<int>("min_motion_matches", s.min_motion_matches, positive, "positive");
+  s.min_tracking_inliers = p.get<int>("min_tracking_inliers", s.min_tracking_inliers, positive, "positive");
+  s.min_relocalised_inliers =
+      p.get<int>("min_relocalised_inliers", s.min_relocalised_inliers, positive, "positive");
+  s.relocalisation_candidates =
+      p.get<int>("relocalisation_candidates", s.relocalisation_candidates, positive, "positive");
+  s.local_keyframes = p.get<int>("local_keyframes", s.local_keyframes, positive, "positive");
+  s.reference_min_observations =
+      p.get<int>("reference_min_observations", s.reference_min_observations, positive, "positive");
+  s.min_frame_depth_features =
+      p.get<int>("min_frame_depth_features", s.min_frame_depth_features, positive, "positive");
+  s.close_depth_baselines = p.get<double>(
+      "close_depth_baselines", s.close_depth_baselines, [](const double& v) { return v > 0; }, "positive");
+  return s;
+}
+
+Tracker::Tracker(TrackingSlots slots, TrackingSettings settings, const CameraCalibration& calibration,
+                 const MapStore& map, BoundedQueue<MapChange>& keyframe_queue,
+                 IdAllocator<SampleId>& sample_ids, IdAllocator<LandmarkId>& landmark_ids)
+    : slots_(std::move(slots)),
+      settings_(settings),
+      map_(map),
+      keyframe_queue_(keyframe_queue),
+      sample_ids_(sample_ids),
+      landmark_ids_(landmark_ids) {
+  if (const auto* rgbd = std::get_if<RgbdCamera>(&calibration)) {
+    rgbd_ = *rgbd;
+    camera_ = rgbd->camera;
+    bf_ = rgbd->bf();
+    baseline_ = rgbd->baseline;
+  } else {
+    const auto& stereo = std::get<StereoCalibration>(calibration);
+    stereo_ = true;
+    if (!stereo.rectified) {
+      rectifier_.emplace(stereo.rig);
+      T_tracked_calibrated_ =
+          SE3(Eigen::Matrix3d(rectifier_->leftRectificationRotation()), Eigen::Vector3d::Zero());
+    }
+    stereo_camera_ = rectifiedStereoCamera(stereo);
+    camera_ = stereo_camera_->camera;
+    bf_ = stereo_camera_->bf();
+    baseline_ = stereo_camera_->baseline;
+  }
+}
+
+const Landmark* Tracker::findLandmark(LandmarkId id) const {
+  if (snapshot_)
+    if (const auto point = snapshot_->value.points.get(id)) return &point->landmark;
+  const auto it = pending_.find(id);
+  return it == pending_.end() ? nullptr : &it->second;
+}
+
+SE3 Tracker::toCalibratedCamera(const SE3& T_world_tracked) const {
+  return T_world_tracked * T_tracked_calibrated_;
+}
+
+std::shared_ptr<const FeatureSet> Tracker::extractFeatures(const SensorFrame& sensor, std::string& error) {
+  if (const auto* rgbd = std::get_if<RgbdFrame>(&sensor)) {
+    if (stereo_) return error = "RGB-D frame sent to a stereo configuration", nullptr;
+    if (error = checkImage(rgbd->color, camera_, "colour"); !error.empty()) return nullptr;
+    if (error = checkImage(rgbd->depth, camera_, "depth"); !error.empty()) return nullptr;
+    if (rgbd->depth.type() != CV_16UC1 && rgbd->depth.type() != CV_32FC1)
+      return error = "depth must be 16UC1 or 32FC1", nullptr;
+    cv::Mat grey;
+    if (rgbd->color.type() == CV_8UC3)
+      cv::cvtColor(rgbd->color, grey, cv::COLOR_BGR2GRAY);
+    else if (rgbd->color.type() == CV_8UC1)
+      grey = rgbd->color;
+    else
+      return error = "colour must be 8UC3 (BGR) or 8UC1", nullptr;
+    const FeatureSet features = slots_.extractor->extract({grey, &camera_});
+    return std::make_shared<const FeatureSet>(slots_.rgbd_depth->extract({&features, rgbd->depth, &*rgbd_}));
+  }
+  const auto& stereo = std::get<StereoFrame>(sensor);
+  if (!stereo_) return error = "stereo frame sent to an RGB-D configuration", nullptr;
+  if (error = checkImage(stereo.left, camera_, "left"); !error.empty()) return nullptr;
+  if (error = checkImage(stereo.right, camera_, "right"); !error.empty()) return nullptr;
+  if (stereo.left.type() != CV_8UC1 || stereo.right.type() != CV_8UC1)
+    return error = "stereo images must be 8UC1", nullptr;
+  cv::Mat left = stereo.left, right = stereo.right;
+  if (rectifier_) rectifier_->rectify(stereo.left, stereo.right, left, right);
+  // Both images at once: the right extraction is the other half of the frame's feature work.
+  auto right_features = std::async(std::launch::async, [&] {
+    return slots_.right_extractor->extract({right, &camera_});
+  });
+  const FeatureSet left_features = slots_.extractor->extract({left, &camera_});
+  const FeatureSet right_set = right_features.get();
+  return std::make_shared<const FeatureSet>(
+      slots_.stereo_depth->extract({&left_features, &right_set, left, right, &*stereo_camera_}));
+}
+
+int Tracker::optimisePose(FrameState& frame, const CorrespondenceSet<C2FeatureLandmark>& matches) {
+  PoseOptimizationInput input;
+  input.features = frame.features.get();
+  input.matches = &matches;
+  input.camera = camera_;
+  input.bf = bf_;
+  input.initial_T_world_camera = frame.T_world_camera;
+  input.landmark_positions.reserve(matches.size());
+  for (const auto& m : matches)
+    input.landmark_positions.push_back(findLandmark(m.landmark)->position_world);
+  const SamplePoseEstimate estimate = slots_.pose->estimate(input);
+  std::fill(frame.landmarks.begin(), frame.landmarks.end(), LandmarkId());
+  if (!estimate.valid) return 0;
+  frame.T_world_camera = estimate.T_world_camera.pose;
+  for (std::size_t i = 0; i < matches.size(); ++i)
+    if (estimate.inlier_mask[i]) frame.landmarks[matches.items[i].feature] = matches.items[i].landmark;
+  return static_cast<int>(estimate.inliers);
+}
+
+bool Tracker::trackLastFrame(FrameState& frame, const SE3& predicted) {
+  std::vector<ProjectionCandidate> candidates;
+  for (FeatureIndex i = 0; i < last_->landmarks.size(); ++i) {
+    const Landmark* lm = last_->landmarks[i].valid() ? findLandmark(last_->landmarks[i]) : nullptr;
+    if (!lm) continue;
+    ProjectionCandidate c = candidateFrom(*lm);
+    c.previous_octave = last_->features->keypoints[i].octave;
+    c.previous_angle_deg = last_->features->keypoints[i].angle_deg;
+    candidates.push_back(c);
+  }
+  frame.T_world_camera = predicted;
+  ProjectionMatchInput input{
+      frame.features.get(),       &frame.grid, &camera_, bf_, predicted, &candidates, nullptr,
+      settings_.last_frame_radius};
+  auto matches = slots_.matcher->match(input);
+  if (static_cast<int>(matches.size()) < settings_.min_motion_matches) {
+    input.radius *= 2;  // a sudden acceleration: search wider before giving up
+    matches = slots_.matcher->match(input);
+  }
+  if (static_cast<int>(matches.size()) < settings_.min_motion_matches) return false;
+  return optimisePose(frame, matches) >= 10;
+}
+
+int Tracker::trackLocalMap(FrameState& frame, float radius, int& match_count,
+                           const std::vector<SampleId>& seeds) {
+  const KeyframeMap& map = snapshot_->value;
+  ++frame_counter_;
+  if (local_mark_.size() < landmark_ids_.allocated()) local_mark_.resize(landmark_ids_.allocated() + 1024, 0);
+
+  // Local keyframes: those observing what the frame already tracks, then their strongest neighbours.
+  std::unordered_map<SampleId, int> observing;
+  for (const LandmarkId id : frame.landmarks) {
+    if (!id.valid()) continue;
+    local_mark_[id.value] = frame_counter_;
+    if (const auto point = map.points.get(id))
+      for (const auto& obs : point->observations)
+        ++observing[obs.sample];
+  }
+  std::vector<std::pair<int, SampleId>> ranked;
+  for (const auto& [id, count] : observing)
+    ranked.emplace_back(count, id);
+  std::sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) {
+    return a.first != b.first ? a.first > b.first : a.second < b.second;
+  });
+  std::vector<SampleId> local;
+  for (const auto& [count, id] : ranked)
+    local.push_back(id);
+  // Without tracked landmarks (just relocalised) the neighbourhood starts from the keyframes given.
+  if (local.empty()) local = seeds;
+  if (!ranked.empty()) reference_keyframe_ = ranked.front().second;
+  const std::size_t direct = local.size();
+  for (std::size_t k = 0; k < direct && int(local.size()) < settings_.local_keyframes; ++k) {
+    const auto keyframe = map.keyframe(local[k]);
+    if (!keyframe) continue;
+    for (std::size_t n = 0; n < std::min<std::size_t>(10, keyframe->covisible.size()); ++n) {
+      const SampleId neighbour = keyframe->covisible[n].id;
+      if (std::find(local.begin(), local.end(), neighbour) == local.end()) local.push_back(neighbour);
+    }
+    if (keyframe->parent.valid() && std::find(local.begin(), local.end(), keyframe->parent) == local.end())
+      local.push_back(keyframe->parent);
+  }
+  if (local.size() > std::size_t(settings_.local_keyframes)) local.resize(settings_.local_keyframes);
+
+  const SE3 T_camera_world = frame.T_world_camera.inverse();
+  const Eigen::Vector3d centre = frame.T_world_camera.translation();
+  std::vector<ProjectionCandidate> candidates;
+  const auto consider = [&](const Landmark& lm) {
+    if (lm.id.value >= local_mark_.size() || local_mark_[lm.id.value] == frame_counter_) return;
+    local_mark_[lm.id.value] = frame_counter_;
+    if (!inFrustum(lm, T_camera_world, centre, camera_)) return;
+    ++statistics_[lm.id].visible;
+    candidates.push_back(candidateFrom(lm));
+  };
+  for (const SampleId id : local) {
+    const auto keyframe = map.keyframe(id);
+    if (!keyframe) continue;
+    for (const LandmarkId lid : *keyframe->landmarks)
+      if (lid.valid())
+        if (const auto point = map.points.get(lid)) consider(point->landmark);
+  }
+  for (const auto& [id, lm] : pending_)
+    consider(lm);
+
+  std::vector<bool> taken(frame.features->size(), false);
+  CorrespondenceSet<C2FeatureLandmark> all;
+  for (FeatureIndex i = 0; i < frame.landmarks.size(); ++i)
+    if (frame.landmarks[i].valid()) {
+      taken[i] = true;
+      all.items.push_back({i, frame.landmarks[i], 0});
+    }
+  const ProjectionMatchInput input{frame.features.get(), &frame.grid, &camera_, bf_,
+                                   frame.T_world_camera, &candidates, &taken,   radius};
+  const auto found = slots_.matcher->match(input);
+  all.items.insert(all.items.end(), found.items.begin(), found.items.end());
+  match_count = static_cast<int>(all.size());
+  const int inliers = optimisePose(frame, all);
+  for (const LandmarkId id : frame.landmarks)
+    if (id.valid()) {
+      auto& s = statistics_[id];
+      ++s.found;
+      s.visible = std::max(s.visible, s.found);
+    }
+  return inliers;
+}
+
+bool Tracker::relocalise(FrameState& frame) {
+  const KeyframeMap& map = snapshot_->value;
+  if (!map.newest_keyframe.valid()) return false;
+  RelocalizationInput input;
+  input.frame = frame.features.get();
+  input.camera = camera_;
+  input.bf = bf_;
+  std::vector<std::shared_ptr<const Keyframe>> held;  // keeps candidates alive while the input points at them
+  std::vector<SampleId> seeds;
+  for (std::uint64_t id = map.newest_keyframe.value + 1;
+       id-- > 0 && int(input.candidates.size()) < settings_.relocalisation_candidates;) {
+    const auto keyframe = map.keyframe(SampleId(id));
+    if (!keyframe) continue;
+    held.push_back(keyframe);
+    seeds.push_back(keyframe->sample.id);
+    RelocalizationCandidate candidate;
+    candidate.id = keyframe->sample.id;
+    candidate.features = keyframe->sample.features.get();
+    candidate.landmark_world.resize(keyframe->landmarks->size());
+    for (std::size_t i = 0; i < keyframe->landmarks->size(); ++i)
+      if (const auto point = map.points.get((*keyframe->landmarks)[i]))
+        candidate.landmark_world[i] = point->landmark.position_world;
+    input.candidates.push_back(std::move(candidate));
+  }
+  const SamplePoseEstimate estimate = slots_.relocalizer->estimate(input);
+  if (!estimate.valid) {
+    relocalisation_failure_ = estimate.failure_reason;
+    return false;
+  }
+  frame.T_world_camera = estimate.T_world_camera.pose;
+  std::fill(frame.landmarks.begin(), frame.landmarks.end(), LandmarkId());
+  int matches = 0;
+  const int inliers = trackLocalMap(frame, settings_.local_map_radius * 3, matches, seeds);
+  if (inliers >= settings_.min_relocalised_inliers) return true;
+  relocalisation_failure_ = "pose found, but only " + std::to_string(inliers) + " local-map inliers";
+  return false;
+}
+
+void Tracker::insertKeyframe(FrameState& frame, TrackingResult& result) {
+  std::vector<bool> taken(frame.features->size());
+  for (std::size_t i = 0; i < taken.size(); ++i)
+    taken[i] = frame.landmarks[i].valid();
+  const LandmarkEstimates created =
+      slots_.landmarks->estimate({frame.features.get(), &camera_, baseline_, frame.T_world_camera, &taken});
+
+  KeyframeInsertion insertion;
+  insertion.sample.id = sample_ids_.next();
+  insertion.sample.stamp = frame.stamp;
+  insertion.sample.features = frame.features;
+  insertion.sample.T_world_camera = frame.T_world_camera;
+  for (FeatureIndex i = 0; i < frame.landmarks.size(); ++i)
+    if (frame.landmarks[i].valid()) insertion.observed.push_back({i, frame.landmarks[i], 0});
+
+  const Eigen::Vector3d centre = frame.T_world_camera.translation();
+  const ScalePyramid& pyramid = frame.features->pyramid;
+  for (const auto& estimate : created.landmarks) {
+    Landmark lm;
+    lm.id = landmark_ids_.next();
+    lm.position_world = estimate.position_world;
+    lm.descriptor = frame.features->descriptors.row(static_cast<int>(estimate.feature));
+    const Eigen::Vector3d ray = estimate.position_world - centre;
+    const double distance = ray.norm();
+    const int octave = frame.features->keypoints[estimate.feature].octave;
+    // The distances at which the pyramid can re-detect it: from the finest to the coarsest level.
+    lm.max_distance = distance * pyramid.scale[octave];
+    lm.min_distance = lm.max_distance / pyramid.scale[pyramid.levels - 1];
+    lm.mean_viewing_direction = ray / distance;
+    lm.reference_sample = insertion.sample.id;
+    insertion.created.push_back({lm, estimate.feature});
+    pending_.emplace(lm.id, lm);
+    frame.landmarks[estimate.feature] = lm.id;
+  }
+
+  MapChange change;
+  change.insertions.push_back(std::move(insertion));
+  change.statistics.reserve(statistics_.size());
+  for (const auto& [id, s] : statistics_)
+    change.statistics.push_back({id, s.visible, s.found});
+  statistics_.clear();
+  const SampleId id = change.insertions.front().sample.id;
+  if (!keyframe_queue_.push(std::move(change))) {
+    log::get("tracking")->warn("keyframe {} not sent: the mapping queue is closed", id.value);
+    return;
+  }
+  reference_keyframe_ = id;
+  reference_features_ = frame.features;
+  frames_since_keyframe_ = 0;
+  result.keyframe = true;
+  result.keyframe_id = id;
+}
+
+void Tracker::decideKeyframe(FrameState& frame, TrackingResult& result, int inliers) {
+  const KeyframeMap& map = snapshot_->value;
+  KeyframeDecisionInput input;
+  input.frames_since_keyframe = frames_since_keyframe_;
+  input.tracked_landmarks = inliers;
+  input.mapping_idle = keyframe_queue_.depth() == 0;
+  const auto reference = map.keyframe(reference_keyframe_);
+  if (!reference) return;  // our last keyframe is still on its way into the map: decide once it is there
+  const std::size_t min_observations =
+      std::min<std::size_t>(settings_.reference_min_observations, map.keyframes.size());
+  for (const LandmarkId id : *reference->landmarks)
+    if (id.valid())
+      if (const auto point = map.points.get(id); point && point->observations.size() >= min_observations)
+        ++input.reference_tracked_landmarks;
+  const double close = settings_.close_depth_baselines * baseline_;
+  for (FeatureIndex i = 0; i < frame.features->size(); ++i)
+    if (frame.features->hasDepth(i) && frame.features->depth[i] < close)
+      (frame.landmarks[i].valid() ? input.close_tracked : input.close_untracked)++;
+  const DataSetChange decision = slots_.keyframes->decide(input);
+  if (decision.insert_current_sample) {
+    insertKeyframe(frame, result);
+    if (result.keyframe) result.reason = decision.reason;
+  }
+}
+
+void Tracker::initialise(FrameState& frame, TrackingResult& result) {
+  int with_depth = 0;
+  for (FeatureIndex i = 0; i < frame.features->size(); ++i)
+    with_depth += frame.features->hasDepth(i);
+  if (with_depth < settings_.min_initial_depth_features) {
+    result.reason = "waiting for a frame with " + std::to_string(settings_.min_initial_depth_features) +
+                    " features with depth (this one has " + std::to_string(with_depth) + ")";
+    return;
+  }
+  frame.T_world_camera = SE3();
+  insertKeyframe(frame, result);
+  if (!result.keyframe) return;
+  state_ = TrackingState::kOk;
+  result.pose_valid = true;
+  result.inliers = with_depth;
+}
+
+void Tracker::declareLost(TrackingResult& result, const std::string& reason) {
+  // Log the transition, not every lost frame, so a long outage does not flood the log.
+  if (state_ != TrackingState::kLost)
+    log::get("tracking")->warn("frame {} ({:.3f} s): LOST: {}", result.sequence, result.stamp, reason);
+  state_ = result.state = TrackingState::kLost;
+  result.reason = reason;
+  before_last_pose_.reset();
+}
+
+TrackingResult Tracker::track(TracedFrame traced) {
+  TrackingResult result;
+  result.stamp = stampOf(traced.frame);
+  result.sequence = std::visit([](const auto& f) { return f.sequence; }, traced.frame);
+  result.trace = traced.trace;
+  snapshot_ = map_.snapshot();
+  result.map_version = snapshot_->version;
+  for (auto it = pending_.begin(); it != pending_.end();)
+    it = snapshot_->value.points.contains(it->first) ? pending_.erase(it) : std::next(it);
+
+  std::string error;
+  FrameState frame;
+  frame.stamp = result.stamp;
+  try {
+    frame.features = extractFeatures(traced.frame, error);
+  } catch (const std::exception& e) {
+    error = e.what();
+  }
+  result.trace.stamp(Stage::kFeaturesDone);
+  if (!frame.features) {
+    // Unusable input is not a tracking failure: the state stays, the next good frame continues from it.
+    result.state = state_;
+    result.reason = "rejected frame: " + error;
+    result.input_rejected = true;
+    return result;
+  }
+  result.features = static_cast<int>(frame.features->size());
+  if (state_ != TrackingState::kNotInitialised && result.features < settings_.min_motion_matches) {
+    declareLost(result, "only " + std::to_string(result.features) + " features (dark or texture-less image)");
+    return result;
+  }
+  if (state_ != TrackingState::kNotInitialised && !stereo_) {
+    int with_depth = 0;
+    for (FeatureIndex i = 0; i < frame.features->size(); ++i)
+      with_depth += frame.features->hasDepth(i);
+    // An RGB-D frame without depth is a sensor fault; tracking it monocularly would let keyframes without
+    // new landmarks into the map, so the frame is declared lost instead.
+    if (with_depth < settings_.min_frame_depth_features) {
+      declareLost(result, "only " + std::to_string(with_depth) + " features have valid depth");
+      return result;
+    }
+  }
+  frame.grid = FeatureGrid(*frame.features, camera_.width(), camera_.height());
+  frame.landmarks.assign(frame.features->size(), LandmarkId());
+
+  if (state_ == TrackingState::kNotInitialised) {
+    initialise(frame, result);
+    result.state = state_;
+    if (result.pose_valid) {
+      result.T_world_camera = toCalibratedCamera(frame.T_world_camera);
+      last_ = std::move(frame);
+    }
+    return result;
+  }
+
+  bool tracked = false;
+  bool relocalised = false;
+  if (state_ == TrackingState::kOk || state_ == TrackingState::kRelocalised) {
+    const auto prediction = slots_.motion->estimate(
+        {StampedPose{last_->stamp, last_->T_world_camera}, before_last_pose_, frame.stamp});
+    tracked = prediction.valid && trackLastFrame(frame, prediction.T_world_camera.pose);
+    if (!tracked)
+      result.reason = prediction.valid ? "too few matches with the last frame" : prediction.failure_reason;
+  }
+  if (!tracked) {
+    relocalised = relocalise(frame);
+    tracked = relocalised;
+    if (!relocalised)
+      result.reason +=
+          (result.reason.empty() ? "" : "; ") + ("relocalisation failed: " + relocalisation_failure_);
+  }
+  result.trace.stamp(Stage::kMotionTracked);
+
+  int inliers = 0;
+  if (tracked) {
+    int matches = 0;
+    const float radius =
+        frames_since_relocalisation_ < 2 ? settings_.local_map_radius * 2 : settings_.local_map_radius;
+    inliers = trackLocalMap(frame, radius, matches);
+    result.matches = matches;
+    const int needed = frames_since_relocalisation_ < 30 ? settings_.min_relocalised_inliers
+                                                         : settings_.min_tracking_inliers;
+    if (inliers < needed) {
+      tracked = false;
+      result.reason = "only " + std::to_string(inliers) + " inliers after local-map tracking (need " +
+                      std::to_string(needed) + ")";
+    }
+  }
+  result.trace.stamp(Stage::kLocalMapTracked);
+  result.inliers = inliers;
+
+  if (!tracked) {
+    declareLost(result, result.reason);
+    return result;
+  }
+  if (relocalised) {
+    log::get("tracking")
+        ->info("frame {} ({:.3f} s): relocalised with {} inliers", result.sequence, result.stamp, inliers);
+    frames_since_relocalisation_ = 0;
+  } else {
+    ++frames_since_relocalisation_;
+  }
+  state_ = relocalised ? TrackingState::kRelocalised : TrackingState::kOk;
+  ++frames_since_keyframe_;
+  result.reason.clear();
+  decideKeyframe(frame, result, inliers);
+  result.trace.stamp(Stage::kKeyframeDecided);
+
+  result.state = state_;
+  result.pose_valid = true;
+  result.T_world_camera = toCalibratedCamera(frame.T_world_camera);
+  before_last_pose_ = StampedPose{last_->stamp, last_->T_world_camera};
+  if (relocalised) before_last_pose_.reset();
+  last_ = std::move(frame);
+  return result;
+}
+
+}  // namespace modslam

@@ -1,0 +1,139 @@
+// The tracking group's per-frame logic (ORB-SLAM2-style): features -> motion-model or relocalisation ->
+// local-map tracking -> keyframe decision -> new landmarks, built only from the components in its slots.
+// It reads the map through the DS snapshot interface and sends keyframes to the mapping group through a
+// queue; the landmarks it has just created live in its own `pending` state until a map version holds them.
+// Sequential and deterministic by itself; TrackingGroup runs it in its own thread.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <unordered_map>
+#include <vector>
+
+#include "components/features/feature_grid.hpp"
+#include "components/features/feature_inputs.hpp"
+#include "components/storage/keyframe_map.hpp"
+#include "components/storage/map_change.hpp"
+#include "components/tracking/depth_landmark_creator.hpp"
+#include "components/tracking/keyframe_decider.hpp"
+#include "components/tracking/motion_model.hpp"
+#include "components/tracking/pnp_relocalizer.hpp"
+#include "components/tracking/projection_matcher.hpp"
+#include "components/tracking/tracking_inputs.hpp"
+#include "core/camera/calibration.hpp"
+#include "core/composition/component_registry.hpp"
+#include "core/composition/composition.hpp"
+#include "core/concurrency/bounded_queue.hpp"
+#include "core/concurrency/versioned_snapshot.hpp"
+#include "core/entities/id_allocator.hpp"
+#include "services/tracking/tracking_result.hpp"
+
+namespace modslam {
+
+using MapStore = DSComponent<MapChange, Versioned<KeyframeMap>>;
+
+// The slots of the tracking group, filled from the composition's `tracking` section.
+struct TrackingSlots {
+  std::shared_ptr<FComponent<ImageFeatureInput>> extractor;
+  std::shared_ptr<FComponent<ImageFeatureInput>> right_extractor;  // stereo only: its own instance
+  std::shared_ptr<FComponent<RgbdDepthInput>> rgbd_depth;
+  std::shared_ptr<FComponent<StereoDepthInput>> stereo_depth;
+  std::shared_ptr<XComponent<MotionPredictionInput>> motion;
+  std::shared_ptr<CComponent<ProjectionMatchInput, C2FeatureLandmark>> matcher;
+  std::shared_ptr<XComponent<PoseOptimizationInput>> pose;
+  std::shared_ptr<XComponent<RelocalizationInput>> relocalizer;
+  std::shared_ptr<XComponent<DepthLandmarkInput, LandmarkEstimates>> landmarks;
+  std::shared_ptr<DMComponent<KeyframeDecisionInput>> keyframes;
+
+  static TrackingSlots fromComposition(Composition& composition, const ComponentRegistry& registry,
+                                       const CameraCalibration& calibration);
+};
+
+struct TrackingSettings {
+  int min_initial_depth_features = 500;
+  float last_frame_radius = 7.0f;  // level-0 pixels, scaled by the octave
+  float local_map_radius = 4.0f;
+  int min_motion_matches = 20;
+  int min_tracking_inliers = 30;
+  int min_relocalised_inliers = 50;
+  int relocalisation_candidates = 8;
+  int local_keyframes = 60;
+  int min_frame_depth_features = 20;
+  // The keyframe decision compares tracked landmarks with the reference keyframe's landmarks that have at
+  // least this many observations (capped by the number of keyframes). ORB-SLAM2 uses 3 because its mapping
+  // thread adds observations by fusion and triangulation; until ours does, landmarks gain observations only
+  // from keyframes that track them, so every landmark counts.
+  int reference_min_observations = 1;  // RGB-D: fewer features with depth than this means a depth fault
+  // Depth (in baselines) below which a point counts as "close" for the keyframe decision; the landmark
+  // creator has its own parameter for which points to trust.
+  double close_depth_baselines = 40;
+
+  static TrackingSettings fromParameters(Parameters& parameters);
+};
+
+class Tracker {
+ public:
+  Tracker(TrackingSlots slots, TrackingSettings settings, const CameraCalibration& calibration,
+          const MapStore& map, BoundedQueue<MapChange>& keyframe_queue, IdAllocator<SampleId>& sample_ids,
+          IdAllocator<LandmarkId>& landmark_ids);
+
+  TrackingResult track(TracedFrame frame);
+
+  TrackingState state() const { return state_; }
+  SE3 toCalibratedCamera(const SE3& T_world_tracked) const;
+
+ private:
+  struct FrameState {
+    double stamp = 0;
+    std::shared_ptr<const FeatureSet> features;
+    FeatureGrid grid;
+    SE3 T_world_camera;
+    std::vector<LandmarkId> landmarks;  // per feature: matched inlier landmark
+  };
+
+  // Landmark as the tracker sees it now: from the pinned snapshot, else from its pending set.
+  const Landmark* findLandmark(LandmarkId id) const;
+
+  std::shared_ptr<const FeatureSet> extractFeatures(const SensorFrame& frame, std::string& error);
+  void initialise(FrameState& frame, TrackingResult& result);
+  bool trackLastFrame(FrameState& frame, const SE3& predicted);
+  bool relocalise(FrameState& frame);
+  int trackLocalMap(FrameState& frame, float radius, int& matches, const std::vector<SampleId>& seeds = {});
+  int optimisePose(FrameState& frame, const CorrespondenceSet<C2FeatureLandmark>& matches);
+  void decideKeyframe(FrameState& frame, TrackingResult& result, int inliers);
+  void insertKeyframe(FrameState& frame, TrackingResult& result);
+  void declareLost(TrackingResult& result, const std::string& reason);
+
+  TrackingSlots slots_;
+  TrackingSettings settings_;
+  const MapStore& map_;
+  BoundedQueue<MapChange>& keyframe_queue_;
+  IdAllocator<SampleId>& sample_ids_;
+  IdAllocator<LandmarkId>& landmark_ids_;
+
+  // Camera as tracking sees it: the colour camera (RGB-D) or the rectified left camera (stereo).
+  bool stereo_ = false;
+  std::optional<RgbdCamera> rgbd_;
+  std::optional<StereoCamera> stereo_camera_;
+  std::optional<StereoRectifier> rectifier_;
+  PinholeCamera camera_;
+  double bf_ = 0;
+  double baseline_ = 0;
+  SE3 T_tracked_calibrated_;  // rectified-left <- calibrated-left (identity unless rectifying)
+
+  TrackingState state_ = TrackingState::kNotInitialised;
+  std::shared_ptr<const Versioned<KeyframeMap>> snapshot_;  // pinned for the current frame
+  std::unordered_map<LandmarkId, Landmark> pending_;        // created here, not yet in a map version
+  std::optional<FrameState> last_;
+  std::optional<StampedPose> before_last_pose_;
+  SampleId reference_keyframe_;
+  std::shared_ptr<const FeatureSet> reference_features_;  // of the last keyframe this tracker inserted
+  int frames_since_keyframe_ = 0;
+  int frames_since_relocalisation_ = 1000;
+  std::string relocalisation_failure_;
+  std::unordered_map<LandmarkId, LandmarkStatistics> statistics_;  // sent with the next keyframe
+  std::vector<std::uint64_t> local_mark_;  // per landmark id: frame it was last gathered
+  std::uint64_t frame_counter_ = 0;
+};
+
+}  // namespace modslam

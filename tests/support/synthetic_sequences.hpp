@@ -1,0 +1,41 @@
+// Synthetic sequences for tests, rendered once per build tree and reused (rendering 600 frames takes tens of
+// seconds). A sequence is written to a temporary folder and renamed into place, so concurrent test
+// processes never see a half-written one.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <unistd.h>
+
+#include "services/synthetic/sequence_writer.hpp"
+#include "services/synthetic/synthetic_sensor.hpp"
+#include "services/synthetic/synthetic_trajectory.hpp"
+
+namespace modslam::testing {
+
+inline std::filesystem::path cachedSyntheticSequence(const std::string& trajectory, int frames, bool stereo,
+                                                     double noise = 1.0) {
+  const std::string name = "synthetic_" + trajectory + "_" + std::to_string(frames) +
+                           (stereo ? "_stereo" : "_rgbd") + "_noise" +
+                           std::to_string(static_cast<int>(noise * 100));
+  const auto root = std::filesystem::path(MODSLAM_BINARY_DIR) / "test_sequences";
+  const auto directory = root / name;
+  if (std::filesystem::exists(directory)) return directory;  // only complete sequences are renamed into place
+  const auto staging = root / (name + ".tmp" + std::to_string(::getpid()));
+  std::filesystem::remove_all(staging);
+  const synthetic::TexturedRoomScene scene(1);
+  const Trajectory poses =
+      synthetic::makeSyntheticTrajectory(synthetic::parseTrajectoryKind(trajectory), frames, 30.0);
+  synthetic::SequenceOptions options;
+  options.noise_level = noise;
+  if (stereo)
+    synthetic::writeStereoSequence(staging, scene, poses, synthetic::syntheticStereoCalibration(), options);
+  else
+    synthetic::writeRgbdSequence(staging, scene, poses, synthetic::syntheticRgbdCamera(), options);
+  std::error_code ignored;
+  std::filesystem::rename(staging, directory, ignored);  // another process may have won the race: fine
+  std::filesystem::remove_all(staging, ignored);
+  return directory;
+}
+
+}  // namespace modslam::testing
