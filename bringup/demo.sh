@@ -23,8 +23,6 @@ if [ ! -f "$sequence/groundtruth.txt" ]; then
   "$bin/modslam_synth" --out "$sequence" --frames "$frames" --trajectory "$trajectory"
 fi
 
-# The tracking pipeline is not built yet (issue 3): until it is, this evaluates the ground truth against
-# itself, which checks the data path and the evaluation but says nothing about SLAM accuracy.
-echo "== NOTE: no tracker yet; evaluating ground truth against itself (expect ATE 0)"
-"$bin/modslam_eval" --gt "$sequence/groundtruth.txt" --est "$sequence/groundtruth.txt" \
-  --json build/demo/evaluation.json
+config=bringup/config/synthetic_rgbd.yaml
+echo "== running $config on $sequence (tracking + mapping threads, every frame, as fast as they keep up)"
+"$bin/modslam_run" --config "$config" --dataset "$sequence" --out build/demo/run_${trajectory}_${frames}

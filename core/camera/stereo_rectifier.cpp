@@ -33,9 +33,9 @@ StereoRectifier::StereoRectifier(const StereoRig& rig) {
   cv::Mat r1, r2, p1, p2, q;
   cv::stereoRectify(toCvIntrinsics(rig.left), toCvDistortion(rig.left), toCvIntrinsics(rig.right),
                     toCvDistortion(rig.right), size, r, t, r1, r2, p1, p2, q, cv::CALIB_ZERO_DISPARITY, 0.0);
-  cv::initUndistortRectifyMap(toCvIntrinsics(rig.left), toCvDistortion(rig.left), r1, p1, size, CV_32FC1,
+  cv::initUndistortRectifyMap(toCvIntrinsics(rig.left), toCvDistortion(rig.left), r1, p1, size, CV_16SC2,
                               map_left_x_, map_left_y_);
-  cv::initUndistortRectifyMap(toCvIntrinsics(rig.right), toCvDistortion(rig.right), r2, p2, size, CV_32FC1,
+  cv::initUndistortRectifyMap(toCvIntrinsics(rig.right), toCvDistortion(rig.right), r2, p2, size, CV_16SC2,
                               map_right_x_, map_right_y_);
   const double fx = p1.at<double>(0, 0);
   rectified_.camera = PinholeCamera(size.width, size.height, fx, p1.at<double>(1, 1), p1.at<double>(0, 2),

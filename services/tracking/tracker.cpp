@@ -82,8 +82,7 @@ TrackingSettings TrackingSettings::fromParameters(Parameters& p) {
   s.relocalisation_candidates =
       p.get<int>("relocalisation_candidates", s.relocalisation_candidates, positive, "positive");
   s.local_keyframes = p.get<int>("local_keyframes", s.local_keyframes, positive, "positive");
-  s.reference_min_observations =
-      p.get<int>("reference_min_observations", s.reference_min_observations, positive, "positive");
+  s.reference_min_found = p.get<int>("reference_min_found", s.reference_min_found, positive, "positive");
   s.min_frame_depth_features =
       p.get<int>("min_frame_depth_features", s.min_frame_depth_features, positive, "positive");
   s.close_depth_baselines = p.get<double>(
@@ -389,12 +388,15 @@ void Tracker::decideKeyframe(FrameState& frame, TrackingResult& result, int inli
   input.mapping_idle = keyframe_queue_.depth() == 0;
   const auto reference = map.keyframe(reference_keyframe_);
   if (!reference) return;  // our last keyframe is still on its way into the map: decide once it is there
-  const std::size_t min_observations =
-      std::min<std::size_t>(settings_.reference_min_observations, map.keyframes.size());
-  for (const LandmarkId id : *reference->landmarks)
-    if (id.valid())
-      if (const auto point = map.points.get(id); point && point->observations.size() >= min_observations)
-        ++input.reference_tracked_landmarks;
+  for (const LandmarkId id : *reference->landmarks) {
+    if (!id.valid()) continue;
+    const auto point = map.points.get(id);
+    if (!point) continue;
+    const auto recent = statistics_.find(id);  // found since the last keyframe, not yet in the map
+    const std::uint32_t found =
+        point->landmark.found_count + (recent == statistics_.end() ? 0 : recent->second.found);
+    if (found >= std::uint32_t(settings_.reference_min_found)) ++input.reference_tracked_landmarks;
+  }
   const double close = settings_.close_depth_baselines * baseline_;
   for (FeatureIndex i = 0; i < frame.features->size(); ++i)
     if (frame.features->hasDepth(i) && frame.features->depth[i] < close)

@@ -58,12 +58,12 @@ struct TrackingSettings {
   int min_relocalised_inliers = 50;
   int relocalisation_candidates = 8;
   int local_keyframes = 60;
-  int min_frame_depth_features = 20;
-  // The keyframe decision compares tracked landmarks with the reference keyframe's landmarks that have at
-  // least this many observations (capped by the number of keyframes). ORB-SLAM2 uses 3 because its mapping
-  // thread adds observations by fusion and triangulation; until ours does, landmarks gain observations only
-  // from keyframes that track them, so every landmark counts.
-  int reference_min_observations = 1;  // RGB-D: fewer features with depth than this means a depth fault
+  int min_frame_depth_features = 20;  // RGB-D: fewer features with depth than this means a depth fault
+  // The keyframe decision compares tracked landmarks with the reference keyframe's landmarks that tracking
+  // has found in at least this many frames. ORB-SLAM2 counts landmarks seen by 3 keyframes instead, which
+  // works because its mapping thread adds observations by fusion; without fusion a landmark gains keyframe
+  // observations only from the next keyframe, and that count says nothing about how trackable it is.
+  int reference_min_found = 3;
   // Depth (in baselines) below which a point counts as "close" for the keyframe decision; the landmark
   // creator has its own parameter for which points to trust.
   double close_depth_baselines = 40;

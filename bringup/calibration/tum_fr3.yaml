@@ -1,0 +1,11 @@
+# TUM RGB-D freiburg3 (Asus Xtion): images are already undistorted; depth factor 5000.
+type: rgbd
+width: 640
+height: 480
+fx: 535.4
+fy: 539.2
+cx: 320.1
+cy: 247.6
+distortion: [0, 0, 0, 0, 0]
+depth_scale: 5000
+baseline: 0.08
