@@ -16,6 +16,10 @@ struct AccuracyCase {
   double max_ate_m;
 };
 
+void PrintTo(const AccuracyCase& c, std::ostream* os) {
+  *os << c.trajectory << (c.stereo ? " stereo" : " rgbd") << ", ATE <= " << c.max_ate_m << " m";
+}
+
 class TrackingAccuracy : public ::testing::TestWithParam<AccuracyCase> {};
 
 TEST_P(TrackingAccuracy, EveryFrameTrackedWithinTheAteBound) {
