@@ -31,10 +31,12 @@ FeatureGrid::FeatureGrid(const FeatureSet& features, int width, int height, int 
 void FeatureGrid::query(float u, float v, float radius, int min_octave, int max_octave,
                         std::vector<FeatureIndex>& out) const {
   if (!features_ || features_->size() == 0) return;
-  const int c0 = std::max(0, static_cast<int>(std::floor((u - radius) / cell_size_)));
-  const int c1 = std::min(cols_ - 1, static_cast<int>(std::floor((u + radius) / cell_size_)));
-  const int r0 = std::max(0, static_cast<int>(std::floor((v - radius) / cell_size_)));
-  const int r1 = std::min(rows_ - 1, static_cast<int>(std::floor((v + radius) / cell_size_)));
+  // Clamp both ends: features outside the image live in the border cells, so a window lying wholly beyond a
+  // border must still scan them.
+  const int c0 = std::clamp(static_cast<int>(std::floor((u - radius) / cell_size_)), 0, cols_ - 1);
+  const int c1 = std::clamp(static_cast<int>(std::floor((u + radius) / cell_size_)), 0, cols_ - 1);
+  const int r0 = std::clamp(static_cast<int>(std::floor((v - radius) / cell_size_)), 0, rows_ - 1);
+  const int r1 = std::clamp(static_cast<int>(std::floor((v + radius) / cell_size_)), 0, rows_ - 1);
   const float radius2 = radius * radius;
   for (int r = r0; r <= r1; ++r)
     for (int c = c0; c <= c1; ++c) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <unordered_map>
+#include <unordered_set>
 
 namespace modslam {
 
@@ -52,18 +53,22 @@ void KeyframeMapStore::apply(const MapChange& change) {
     const Eigen::Vector3d centre = insertion.sample.T_world_camera.translation();
     const std::size_t feature_count = insertion.sample.features ? insertion.sample.features->size() : 0;
     auto landmarks = std::make_shared<std::vector<LandmarkId>>(feature_count);
+    std::unordered_set<LandmarkId> registered;  // a landmark is observed by at most one feature per keyframe
 
     for (const auto& match : insertion.observed) {
       if (match.feature >= feature_count || (*landmarks)[match.feature].valid()) continue;
+      if (registered.count(match.landmark)) continue;
       const auto existing = points.get(match.landmark);
       if (!existing) continue;  // culled since tracking matched it
       MapPoint point = *existing;
       addObservation(point, C5LandmarkSample{match.landmark, id, match.feature}, centre);
       points.set(match.landmark, std::make_shared<const MapPoint>(std::move(point)));
       (*landmarks)[match.feature] = match.landmark;
+      registered.insert(match.landmark);
     }
     for (const auto& created : insertion.created) {
       if (created.feature >= feature_count || (*landmarks)[created.feature].valid()) continue;
+      if (!registered.insert(created.landmark.id).second) continue;
       MapPoint point{created.landmark, {}};
       point.landmark.reference_sample = id;
       addObservation(point, C5LandmarkSample{created.landmark.id, id, created.feature}, centre);

@@ -30,10 +30,10 @@ DataSetChange KeyframeDecider::decide(const KeyframeDecisionInput& in) {
   if (!((long_since || idle_and_allowed || much_weaker || need_close) && (weaker || need_close) && enough))
     return change;
   change.insert_current_sample = true;
+  // Inserting needs `weaker || need_close`, so one of the two explains it.
   change.reason = need_close ? "too few close points tracked"
-                  : weaker   ? "tracked " + std::to_string(in.tracked_landmarks) + " of reference's " +
-                                 std::to_string(in.reference_tracked_landmarks)
-                           : "periodic";
+                             : "tracked " + std::to_string(in.tracked_landmarks) + " of reference's " +
+                                   std::to_string(in.reference_tracked_landmarks);
   return change;
 }
 

@@ -96,6 +96,7 @@ CorrespondenceSet<C2FeatureLandmark> ProjectionMatcher::match(const ProjectionMa
     if (best_octave == second_octave && best > options_.ratio * second) continue;
     if (best >= claims[best_feature].distance) continue;
     claims[best_feature] = Claim{best, ci};
+    rotation_bin[best_feature] = -1;  // a replaced claim's rotation must not judge the new one
     if (c.previous_angle_deg >= 0 && features.keypoints[best_feature].angle_deg >= 0)
       rotation_bin[best_feature] =
           rotationBin(c.previous_angle_deg, features.keypoints[best_feature].angle_deg);
