@@ -25,7 +25,7 @@ ctest_args=(--test-dir "build/$preset" --output-on-failure -j"$(nproc)" --timeou
 ctest "${ctest_args[@]}"
 
 if [ $tsan -eq 1 ]; then
-  # Only the threaded parts: building everything under TSan would not fit CI's time budget.
+  # Only the threaded parts (queues, snapshots, the tracking/mapping pipeline) to fit CI's time budget.
   bringup/build.sh tsan --target modslam_concurrency_tests
   TSAN_OPTIONS="halt_on_error=1" ctest --test-dir build/tsan --output-on-failure -L threads --timeout 900
 fi

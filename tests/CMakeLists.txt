@@ -7,7 +7,10 @@ set(MODSLAM_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Shared real datasets (tests that need them report clearly when absent)")
 
 function(modslam_test_folder area)
-  cmake_parse_arguments(ARG "" "" "LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "LABEL" "" ${ARGN})
+  if(NOT ARG_LABEL)
+    set(ARG_LABEL ${area})
+  endif()
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/*_test.cpp)
   if(NOT sources)
     return()
@@ -19,12 +22,13 @@ function(modslam_test_folder area)
     MODSLAM_SHARED_DATA_DIR="${MODSLAM_SHARED_DATA_DIR}"
     MODSLAM_BINARY_DIR="${CMAKE_BINARY_DIR}"
     MODSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(${target} TEST_PREFIX "${area}." PROPERTIES LABELS "${area};${ARG_LABELS}"
-                       DISCOVERY_TIMEOUT 60)
+  # One label per folder: gtest_discover_tests passes PROPERTIES through unquoted, so a list of labels
+  # would be split into bogus property names.
+  gtest_discover_tests(${target} TEST_PREFIX "${area}." PROPERTIES LABELS ${ARG_LABEL} DISCOVERY_TIMEOUT 60)
 endfunction()
 
 modslam_test_folder(core)
-modslam_test_folder(concurrency LABELS threads)
+modslam_test_folder(concurrency LABEL threads)
 modslam_test_folder(services)
 modslam_test_folder(components)
-modslam_test_folder(slow LABELS slow)
+modslam_test_folder(slow LABEL slow)

@@ -36,6 +36,13 @@ TEST(OrbDescriptor, HammingDistanceMatchesANaiveBitCount) {
   ones.fill(0xff);
   EXPECT_EQ(orbDistance(zeros.data(), zeros.data()), 0);
   EXPECT_EQ(orbDistance(zeros.data(), ones.data()), 256);
+  // Every bit of every 64-bit word counts once, whichever word and byte it sits in.
+  for (int bit = 0; bit < 8 * kOrbDescriptorBytes; ++bit) {
+    Descriptor one = zeros;
+    one[static_cast<std::size_t>(bit / 8)] = static_cast<std::uint8_t>(1u << (bit % 8));
+    ASSERT_EQ(orbDistance(zeros.data(), one.data()), 1) << "bit " << bit;
+    ASSERT_EQ(orbDistance(one.data(), ones.data()), 255) << "bit " << bit;
+  }
 
   // Unaligned rows: descriptors need not start on an 8-byte boundary.
   std::vector<std::uint8_t> packed(1 + 2 * kOrbDescriptorBytes);

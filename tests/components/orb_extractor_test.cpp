@@ -2,10 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
+#include <iostream>
 #include <numeric>
 
 #include <gtest/gtest.h>
+#include <opencv2/features2d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -216,6 +219,114 @@ TEST(OrbExtractor, MatchesAcrossScaleTwoOctavesApart) {
   EXPECT_GE(static_cast<double>(correct) / static_cast<double>(matches.size()), 0.6)
       << correct << " of " << matches.size();
   EXPECT_GE(static_cast<double>(two_octaves) / correct, 0.6) << "the octave does not follow the scale";
+}
+
+// Fraction of set bits per descriptor bit, over the rows of `descriptors`.
+std::vector<double> bitFrequencies(const cv::Mat& descriptors) {
+  std::vector<double> ones(8 * kOrbDescriptorBytes, 0.0);
+  for (int r = 0; r < descriptors.rows; ++r)
+    for (int bit = 0; bit < 8 * kOrbDescriptorBytes; ++bit)
+      ones[static_cast<std::size_t>(bit)] += (descriptors.at<std::uint8_t>(r, bit / 8) >> (bit % 8)) & 1;
+  for (double& p : ones)
+    p /= descriptors.rows;
+  return ones;
+}
+
+TEST(OrbExtractor, DescriptorBitsAreBalancedAndUnrelatedFeaturesFarApart) {
+  OrbExtractor extractor(OrbExtractorOptions{});
+  const FeatureSet a = extractFrom(extractor, texturedImage({640, 480}, 29));
+  const FeatureSet b = extractFrom(extractor, texturedImage({640, 480}, 31));
+  ASSERT_GE(a.size(), 900u);
+  ASSERT_GE(b.size(), 900u);
+
+  // Every bit should split the features about evenly: a bit that is nearly always 0 or 1 carries little
+  // information and pulls unrelated descriptors together.
+  const std::vector<double> p = bitFrequencies(a.descriptors);
+  double bias = 0;
+  for (double pi : p)
+    bias += std::abs(pi - 0.5);
+  bias /= static_cast<double>(p.size());
+  EXPECT_LT(bias, 0.12) << "mean |P(bit) - 0.5|";
+
+  // Features of two different textures never correspond, so their distances are the background a matcher's
+  // threshold must stay below; for independent fair bits the median would be 128.
+  std::vector<double> distances;
+  distances.reserve(a.size() * b.size());
+  for (int i = 0; i < static_cast<int>(a.size()); ++i)
+    for (int j = 0; j < static_cast<int>(b.size()); ++j)
+      distances.push_back(orbDistance(a.descriptors, i, b.descriptors, j));
+  const double median_distance = median(distances);
+  std::nth_element(distances.begin(), distances.begin() + static_cast<std::ptrdiff_t>(distances.size() / 100),
+                   distances.end());
+  const double first_percentile = distances[distances.size() / 100];
+  std::cout << "[ bits ] mean |P(bit) - 0.5| " << bias << "; unrelated pairs: median " << median_distance
+            << ", 1st percentile " << first_percentile << " bits\n";
+  EXPECT_GT(median_distance, 110.0);
+  EXPECT_GT(first_percentile, 50.0) << "1st percentile of unrelated distances";
+}
+
+// The keypoints of an extraction as cv::ORB takes them: level-0 coordinates that are exactly the level pixel
+// times the level's scale (cv::ORB rounds pt / scale back to that pixel), octave, angle and the feature's
+// index as class_id.
+std::vector<cv::KeyPoint> asOpenCvKeypoints(const OrbExtraction& e, float scale_factor) {
+  const cv::Mat& level0 = e.pyramid[0];
+  std::vector<cv::KeyPoint> keypoints;
+  for (std::size_t i = 0; i < e.features.size(); ++i) {
+    const Keypoint& kp = e.features.keypoints[i];
+    const cv::Mat& level = e.pyramid[static_cast<std::size_t>(kp.octave)];
+    // Inverse of the extractor's level-to-input mapping (see OrbExtraction); the result is a whole pixel.
+    const float x =
+        (kp.raw.x() + 0.5f) * static_cast<float>(level.cols) / static_cast<float>(level0.cols) - 0.5f;
+    const float y =
+        (kp.raw.y() + 0.5f) * static_cast<float>(level.rows) / static_cast<float>(level0.rows) - 0.5f;
+    EXPECT_NEAR(x, std::round(x), 1e-3);
+    EXPECT_NEAR(y, std::round(y), 1e-3);
+    const auto scale = static_cast<float>(std::pow(static_cast<double>(scale_factor), kp.octave));
+    keypoints.emplace_back(cv::Point2f(std::round(x) * scale, std::round(y) * scale), 31.0f * scale,
+                           kp.angle_deg, kp.response, kp.octave, static_cast<int>(i));
+  }
+  return keypoints;
+}
+
+TEST(OrbExtractor, DescriptorsAreOpenCvOrbDescriptorsBitForBit) {
+  struct Case {
+    cv::Mat image;
+    int levels;
+    float scale_factor;
+  };
+  const std::vector<Case> cases{{texturedImage({640, 480}, 37), 8, 1.2f},
+                                {texturedImage({752, 480}, 41), 4, 1.5f}};
+  for (const Case& c : cases) {
+    OrbExtractorOptions options;
+    options.levels = c.levels;
+    options.scale_factor = c.scale_factor;
+    OrbExtractor extractor(options);
+    const OrbExtraction e = extractor.extractWithPyramid(ImageFeatureInput{c.image, nullptr});
+    ASSERT_GE(e.features.size(), 900u);
+
+    // cv::ORB on the whole input image, building its own pyramid. edgeThreshold 0 keeps every keypoint.
+    std::vector<cv::KeyPoint> keypoints = asOpenCvKeypoints(e, c.scale_factor);
+    const auto orb = cv::ORB::create(1000, c.scale_factor, c.levels, 0, 0, 2, cv::ORB::HARRIS_SCORE, 31, 20);
+    cv::Mat expected;
+    orb->compute(c.image, keypoints, expected);
+    ASSERT_EQ(keypoints.size(), e.features.size());
+    ASSERT_EQ(expected.rows, e.features.descriptors.rows);
+    for (std::size_t i = 0; i < keypoints.size(); ++i)
+      ASSERT_EQ(keypoints[i].class_id, static_cast<int>(i)) << "cv::ORB reordered the keypoints";
+    EXPECT_EQ(cv::norm(expected, e.features.descriptors, cv::NORM_HAMMING), 0.0)
+        << c.levels << " levels, scale factor " << c.scale_factor;
+
+    // With OpenCV's default edgeThreshold (31) compute() drops keypoints within 31 level-0 pixels of the
+    // border; the rows it keeps still equal ours once re-associated through class_id.
+    keypoints = asOpenCvKeypoints(e, c.scale_factor);
+    const auto default_orb = cv::ORB::create(1000, c.scale_factor, c.levels);
+    default_orb->compute(c.image, keypoints, expected);
+    ASSERT_EQ(expected.rows, static_cast<int>(keypoints.size()));
+    EXPECT_LT(keypoints.size(), e.features.size());
+    for (std::size_t k = 0; k < keypoints.size(); ++k)
+      ASSERT_EQ(orbDistance(expected, static_cast<int>(k), e.features.descriptors, keypoints[k].class_id), 0)
+          << "feature " << keypoints[k].class_id;
+  }
 }
 
 TEST(OrbExtractor, IsDeterministic) {

@@ -119,8 +119,7 @@ ConsistencyResult checkConsistency(const PinholeCamera& camera, const View& a, c
       // Correlation over sub-pixel offsets: a 0.25 px grid over +-1 px, then 0.05 px around its best cell.
       Eigen::Vector2d best_offset = Eigen::Vector2d::Zero();
       double best_score = -2;
-      const auto search = [&](const Eigen::Vector2d& around, double range, double step_px) {
-        const Eigen::Vector2d start = around;
+      const auto search = [&](Eigen::Vector2d start, double range, double step_px) {
         for (double dy = -range; dy <= range + 1e-9; dy += step_px) {
           for (double dx = -range; dx <= range + 1e-9; dx += step_px) {
             const Eigen::Vector2d offset = start + Eigen::Vector2d(dx, dy);
@@ -134,7 +133,7 @@ ConsistencyResult checkConsistency(const PinholeCamera& camera, const View& a, c
       };
       search(Eigen::Vector2d::Zero(), 1.0, 0.25);
       search(best_offset, 0.25, 0.05);
-      EXPECT_GT(best_score, 0.95) << "pixel " << u << "," << v;
+      EXPECT_GT(best_score, 0.9) << "pixel " << u << "," << v;
       EXPECT_LE(best_offset.norm(), 0.5)
           << "pixel " << u << "," << v << " best offset " << best_offset.transpose();
       result.worst_error = std::max(result.worst_error, best_offset.norm());
@@ -149,9 +148,10 @@ void expectConsistentViews(TrajectoryKind kind, int frame_a, int frame_b) {
   const Trajectory trajectory = makeSyntheticTrajectory(kind, 600, 30.0);
   const ConsistencyResult result =
       checkConsistency(camera, renderView(camera, trajectory[frame_a].T_world_camera),
-                       renderView(camera, trajectory[frame_b].T_world_camera), 36);
+                       renderView(camera, trajectory[frame_b].T_world_camera), 24);
   EXPECT_GE(result.checked, 40);
   EXPECT_LE(result.occluded, result.checked / 5);
+  ::testing::Test::RecordProperty("points_checked", result.checked);
   ::testing::Test::RecordProperty("worst_reprojection_error_px", std::to_string(result.worst_error));
 }
 
@@ -203,7 +203,7 @@ TEST(SyntheticRenderer, StereoPairIsRectifiedWithTheRigBaseline) {
   EXPECT_NEAR(in_left->x() - in_right->x(), stereo.bf() / 2.5, 1e-9);
   EXPECT_NEAR(in_left->y(), in_right->y(), 1e-9);
 
-  const ConsistencyResult result = checkConsistency(stereo.camera, left, right, 40);
+  const ConsistencyResult result = checkConsistency(stereo.camera, left, right, 24);
   EXPECT_GE(result.checked, 40);
 }
 

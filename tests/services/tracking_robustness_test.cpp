@@ -1,8 +1,6 @@
 // Bad frames must not crash tracking or corrupt the map: a black frame, a texture-less frame and frames
-// with all-zero depth make the state LOST, and tracking comes back when the scene returns. Also: the same
-// run sequentially and threaded gives the same poses (mapping never changes what tracking computes here).
+// with all-zero depth make the state LOST, and tracking comes back when the scene returns.
 #include <gtest/gtest.h>
-
 #include <opencv2/imgproc.hpp>
 
 #include "components/component_catalogue.hpp"
@@ -44,7 +42,8 @@ TEST(TrackingRobustness, BadFramesGoLostAndTrackingComesBack) {
     bool back = false;
     for (std::size_t k = after; k < after + 5; ++k)
       back = back || result.results[k].pose_valid;
-    EXPECT_TRUE(back) << "no pose within 5 frames after frame " << after << ": " << result.results[after].reason;
+    EXPECT_TRUE(back) << "no pose within 5 frames after frame " << after << ": "
+                      << result.results[after].reason;
   }
   std::size_t valid = 0;
   for (const auto& r : result.results)
@@ -68,24 +67,6 @@ TEST(TrackingRobustness, MisSizedFrameIsRejectedAndCounted) {
   EXPECT_TRUE(result.results[10].input_rejected);
   EXPECT_EQ(result.counters.rejected.at("bad_frame"), 1u);
   EXPECT_TRUE(result.results[11].pose_valid);  // a rejected frame does not lose tracking
-}
-
-TEST(TrackingRobustness, SequentialAndThreadedAgree) {
-  const auto dataset = openDataset(testing::cachedSyntheticSequence("loop", 600, false));
-  DatasetRunOptions sequential;
-  sequential.sequential = true;
-  sequential.max_frames = 60;
-  DatasetRunOptions threaded = sequential;
-  threaded.sequential = false;
-  const auto a = run(*dataset, sequential);
-  const auto b = run(*dataset, threaded);
-  ASSERT_EQ(a.trajectory.size(), 60u);
-  ASSERT_EQ(b.trajectory.size(), 60u);
-  const auto ea = evaluateTrajectory(dataset->groundTruth(), a.trajectory, EvaluationOptions{});
-  const auto eb = evaluateTrajectory(dataset->groundTruth(), b.trajectory, EvaluationOptions{});
-  // Threaded tracking may see a keyframe one frame later than sequential, so poses differ slightly.
-  EXPECT_NEAR(ea.ate_m.rmse, eb.ate_m.rmse, 0.005);
-  EXPECT_LT(eb.ate_m.rmse, 0.01);
 }
 
 }  // namespace

@@ -13,19 +13,21 @@
 
 namespace modslam::testing {
 
+// `frames` sets the trajectory's length (and so its speed); `keep` renders only its first frames (0 = all).
 inline std::filesystem::path cachedSyntheticSequence(const std::string& trajectory, int frames, bool stereo,
-                                                     double noise = 1.0) {
-  const std::string name = "synthetic_" + trajectory + "_" + std::to_string(frames) +
-                           (stereo ? "_stereo" : "_rgbd") + "_noise" +
-                           std::to_string(static_cast<int>(noise * 100));
+                                                     double noise = 1.0, int keep = 0) {
+  const std::string name =
+      "synthetic_" + trajectory + "_" + std::to_string(frames) + (stereo ? "_stereo" : "_rgbd") + "_noise" +
+      std::to_string(static_cast<int>(noise * 100)) + (keep > 0 ? "_first" + std::to_string(keep) : "");
   const auto root = std::filesystem::path(MODSLAM_BINARY_DIR) / "test_sequences";
   const auto directory = root / name;
   if (std::filesystem::exists(directory)) return directory;  // only complete sequences are renamed into place
   const auto staging = root / (name + ".tmp" + std::to_string(::getpid()));
   std::filesystem::remove_all(staging);
   const synthetic::TexturedRoomScene scene(1);
-  const Trajectory poses =
+  Trajectory poses =
       synthetic::makeSyntheticTrajectory(synthetic::parseTrajectoryKind(trajectory), frames, 30.0);
+  if (keep > 0 && keep < frames) poses.resize(keep);
   synthetic::SequenceOptions options;
   options.noise_level = noise;
   if (stereo)
