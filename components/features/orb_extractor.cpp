@@ -3,8 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <numbers>
-#include <random>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -19,12 +18,10 @@
 namespace modslam {
 namespace {
 
-constexpr int kTests = 8 * kOrbDescriptorBytes;
-constexpr int kAngleBins = 30;  // 12-degree steps: fine enough that BRIEF barely notices the rounding
 constexpr int kFastBorder = 3;  // radius of FAST's Bresenham circle; FAST skips this border of its image
-// Fixed seed of the BRIEF test pattern. The pattern defines what every bit of a descriptor means, so
-// changing it (or how it is drawn) makes descriptors from different builds incomparable.
-constexpr std::uint32_t kPatternSeed = 20240531u;
+// cv::ORB uses its learned test pattern (the one ORB vocabularies are trained on) only for this patch size;
+// any other size would switch it to a random pattern, so the descriptor patch is not configurable.
+constexpr int kDescriptorPatchSize = 31;
 
 // --- Option checks, shared by both constructors so the rules live in one place ----------------------------
 
@@ -65,7 +62,7 @@ const std::array<Rule, 8> kRules{{
      },
      [](const OrbExtractorOptions& o) {
        return "an integer in [patch_size / 2 + 1 = " + std::to_string(o.patch_size / 2 + 1) +
-              ", 256] so that every patch lies inside the image";
+              ", 256] so that every orientation disc lies inside the image";
      }},
 }};
 
@@ -120,19 +117,6 @@ std::vector<int> shareByArea(int total, int levels, float scale_factor) {
   for (int k = 0; assigned < total; ++k, ++assigned)
     ++share[static_cast<std::size_t>(remainders[k].second)];
   return share;
-}
-
-// A pair of independent standard normal numbers by the Box-Muller transform, from the engine's raw 32-bit
-// output. std::normal_distribution (and uniform_real_distribution) are implementation-defined, whereas
-// mt19937's output sequence is fixed by the standard, so the pattern does not depend on the standard
-// library (only libm's last-bit rounding could move a point, and only one landing exactly on a half pixel).
-std::pair<double, double> gaussianPair(std::mt19937& engine) {
-  constexpr double kTwoTo32 = 4294967296.0;
-  const double u1 = (static_cast<double>(engine()) + 0.5) / kTwoTo32;  // in (0, 1), so log(u1) is finite
-  const double u2 = (static_cast<double>(engine()) + 0.5) / kTwoTo32;
-  const double radius = std::sqrt(-2.0 * std::log(u1));
-  const double phase = 2.0 * std::numbers::pi * u2;
-  return {radius * std::cos(phase), radius * std::sin(phase)};
 }
 
 // --- Even distribution over a level: a quadtree ------------------------------------------------------------
@@ -269,59 +253,19 @@ OrbExtractor::OrbExtractor(const OrbExtractorOptions& options)
     disc_half_width_[static_cast<std::size_t>(dy)] = half;
   }
 
-  // Test points from an isotropic Gaussian of sigma = patch / 5 (the distribution BRIEF found best), kept
-  // inside a disc two pixels smaller than the patch so that after rotation and rounding (at most +1 pixel)
-  // every point still lies within the patch, which edge_threshold keeps inside the image.
-  std::mt19937 engine(kPatternSeed);
-  const double sigma = options_.patch_size / 5.0;
-  const int point_radius = radius - 2;
-  auto drawPoint = [&] {
-    for (;;) {
-      const auto [gx, gy] = gaussianPair(engine);
-      const int x = static_cast<int>(std::lround(gx * sigma));
-      const int y = static_cast<int>(std::lround(gy * sigma));
-      if (x * x + y * y <= point_radius * point_radius) return std::pair{x, y};
-    }
-  };
-  std::vector<BriefTest> tests;
-  tests.reserve(kTests);
-  while (static_cast<int>(tests.size()) < kTests) {
-    const auto [x1, y1] = drawPoint();
-    const auto [x2, y2] = drawPoint();
-    // A test of a point against itself is always 0, and a repeated test (either order) carries no
-    // information: both would waste a bit.
-    if (x1 == x2 && y1 == y2) continue;
-    const bool repeated = std::any_of(tests.begin(), tests.end(), [&](const BriefTest& t) {
-      return (t.x1 == x1 && t.y1 == y1 && t.x2 == x2 && t.y2 == y2) ||
-             (t.x1 == x2 && t.y1 == y2 && t.x2 == x1 && t.y2 == y1);
-    });
-    if (repeated) continue;
-    tests.push_back({static_cast<std::int8_t>(x1), static_cast<std::int8_t>(y1), static_cast<std::int8_t>(x2),
-                     static_cast<std::int8_t>(y2)});
-  }
-
-  // Rotating the pattern once per angle bin here saves a rotation per test per keypoint at run time. The
-  // rotation is the one that takes the x axis to the keypoint's direction in image coordinates (y down).
-  rotated_tests_.resize(static_cast<std::size_t>(kAngleBins) * kTests);
-  for (int bin = 0; bin < kAngleBins; ++bin) {
-    const double angle = 2.0 * std::numbers::pi * bin / kAngleBins;
-    const double c = std::cos(angle), s = std::sin(angle);
-    auto rotate = [&](int x, int y) {
-      return std::pair{static_cast<std::int8_t>(std::lround(c * x - s * y)),
-                       static_cast<std::int8_t>(std::lround(s * x + c * y))};
-    };
-    for (int t = 0; t < kTests; ++t) {
-      const BriefTest& test = tests[static_cast<std::size_t>(t)];
-      const auto [x1, y1] = rotate(test.x1, test.y1);
-      const auto [x2, y2] = rotate(test.x2, test.y2);
-      rotated_tests_[static_cast<std::size_t>(bin * kTests + t)] = {x1, y1, x2, y2};
-    }
-  }
+  // Only compute() is used, on one level at a time with octave-0 keypoints, so the detector settings do not
+  // matter; they are those of this extractor for whoever inspects the object. edgeThreshold 0 disables
+  // compute()'s border filter (KeyPointsFilter::runByImageBorder), which would otherwise drop keypoints
+  // and misalign descriptor rows; cv::ORB still pads every level by 23 pixels (its minimum border for
+  // the rotated 31x31 pattern), so no test reads outside its buffer.
+  descriptor_ = cv::ORB::create(options_.features, options_.scale_factor, options_.levels, 0, 0, 2,
+                                cv::ORB::HARRIS_SCORE, kDescriptorPatchSize, options_.fast_threshold);
 }
 
 void OrbExtractor::registerWith(ComponentRegistry& registry) {
   registry.add<FComponent<ImageFeatureInput>, OrbExtractor>(
-      "orb_extractor", "ORB: FAST on a scale pyramid, quadtree-distributed, with rotated 256-bit BRIEF");
+      "orb_extractor",
+      "ORB: FAST on a scale pyramid, quadtree-distributed, with OpenCV's 256-bit ORB descriptor");
 }
 
 FeatureSet OrbExtractor::extract(const ImageFeatureInput& input) {
@@ -415,40 +359,31 @@ OrbExtraction OrbExtractor::extractWithPyramid(const ImageFeatureInput& input) {
   features.descriptors.create(0, kOrbDescriptorBytes, CV_8UC1);
   if (grey.empty()) return result;
 
-  // Levels stacked in one buffer with a common stride, so the rotated test offsets below are computed once
-  // per frame instead of once per level.
+  // The levels are built exactly as cv::ORB builds its own: the scale is float(scale_factor^i) taken in
+  // double, the size cvRound(size / scale), each level INTER_LINEAR_EXACT from the one above. That makes the
+  // descriptors below equal to cv::ORB::compute on the input image, without building a second pyramid.
   const int levels = options_.levels;
   std::vector<cv::Size> sizes(static_cast<std::size_t>(levels));
   int rows = 0;
   for (int i = 0; i < levels; ++i) {
-    const float s = scales_.scale[static_cast<std::size_t>(i)];
-    sizes[static_cast<std::size_t>(i)] = {std::max(1, static_cast<int>(std::lround(grey.cols / s))),
-                                          std::max(1, static_cast<int>(std::lround(grey.rows / s)))};
+    const auto s = static_cast<float>(std::pow(static_cast<double>(options_.scale_factor), i));
+    sizes[static_cast<std::size_t>(i)] = {std::max(1, cvRound(static_cast<float>(grey.cols) / s)),
+                                          std::max(1, cvRound(static_cast<float>(grey.rows) / s))};
     rows += sizes[static_cast<std::size_t>(i)].height;
   }
-  // A fresh buffer per frame: the caller may keep the pyramid.
+  // One fresh buffer per frame for all levels: the caller may keep the pyramid.
   cv::Mat buffer(rows, grey.cols, CV_8UC1);
-  blurred_.create(rows, grey.cols, CV_8UC1);
-  std::vector<cv::Mat> blurred(static_cast<std::size_t>(levels));
   pyramid.resize(static_cast<std::size_t>(levels));
   for (int i = 0, row = 0; i < levels; ++i) {
     const cv::Rect area(0, row, sizes[static_cast<std::size_t>(i)].width,
                         sizes[static_cast<std::size_t>(i)].height);
     pyramid[static_cast<std::size_t>(i)] = buffer(area);
-    blurred[static_cast<std::size_t>(i)] = blurred_(area);
     row += area.height;
   }
   grey.copyTo(pyramid[0]);
   for (int i = 1; i < levels; ++i)
     cv::resize(pyramid[static_cast<std::size_t>(i) - 1], pyramid[static_cast<std::size_t>(i)],
-               sizes[static_cast<std::size_t>(i)], 0, 0, cv::INTER_LINEAR);
-
-  const int step = static_cast<int>(buffer.step1());
-  std::vector<int> offsets(rotated_tests_.size() * 2);
-  for (std::size_t t = 0; t < rotated_tests_.size(); ++t) {
-    offsets[2 * t] = rotated_tests_[t].y1 * step + rotated_tests_[t].x1;
-    offsets[2 * t + 1] = rotated_tests_[t].y2 * step + rotated_tests_[t].x2;
-  }
+               sizes[static_cast<std::size_t>(i)], 0, 0, cv::INTER_LINEAR_EXACT);
 
   const int edge = options_.edge_threshold;
   std::vector<std::uint8_t> descriptor_bytes;
@@ -468,38 +403,44 @@ OrbExtraction OrbExtractor::extractWithPyramid(const ImageFeatureInput& input) {
     carried = target - static_cast<int>(selected.size());
     if (selected.empty()) continue;
 
-    // Descriptors compare smoothed intensities: single pixels are too noisy for stable bits. Smoothing the
-    // whole level once (7x7, sigma 2) makes every test two plain loads.
-    cv::GaussianBlur(level, blurred[static_cast<std::size_t>(i)], cv::Size(7, 7), 2.0, 2.0,
-                     cv::BORDER_REFLECT_101 | cv::BORDER_ISOLATED);
+    level_keypoints_.clear();
+    for (int index : selected) {
+      const cv::KeyPoint& candidate = candidates_[static_cast<std::size_t>(index)];
+      const int x = static_cast<int>(candidate.pt.x);
+      const int y = static_cast<int>(candidate.pt.y);
+      level_keypoints_.emplace_back(cv::Point2f(static_cast<float>(x), static_cast<float>(y)),
+                                    static_cast<float>(kDescriptorPatchSize), orientation(level, x, y),
+                                    candidate.response, 0);
+    }
+    // One level at a time as octave 0 of its own image: cv::ORB then builds no pyramid, only pads and blurs
+    // this level, and uses each keypoint's pixel and angle as given (compute() recomputes no angle). The
+    // header covers the level's pixels alone: on a view into `buffer`, cv::ORB's padding of its first level
+    // (copyMakeBorder without BORDER_ISOLATED) would read the neighbouring levels instead of reflecting.
+    const cv::Mat alone(level.rows, level.cols, CV_8UC1, level.data, level.step);
+    descriptor_->compute(alone, level_keypoints_, level_descriptors_);
+    // compute() drops keypoints only in its border filter, which edgeThreshold 0 switches off; the features
+    // are built from the keypoints it returns all the same, so descriptor rows stay aligned in any case.
+    if (level_descriptors_.rows != static_cast<int>(level_keypoints_.size()))
+      throw std::logic_error("orb_extractor: cv::ORB::compute returned " +
+                             std::to_string(level_descriptors_.rows) + " descriptor rows for " +
+                             std::to_string(level_keypoints_.size()) + " keypoints");
+    carried += static_cast<int>(selected.size() - level_keypoints_.size());
 
     // A level-i pixel centre maps to level 0 through the resize's pixel-centre convention (see
     // OrbExtraction).
     const float to0_x = static_cast<float>(grey.cols) / static_cast<float>(level.cols);
     const float to0_y = static_cast<float>(grey.rows) / static_cast<float>(level.rows);
-    for (int index : selected) {
-      const cv::KeyPoint& candidate = candidates_[static_cast<std::size_t>(index)];
-      const int x = static_cast<int>(candidate.pt.x);
-      const int y = static_cast<int>(candidate.pt.y);
-      const float angle = orientation(level, x, y);
-      const int bin = static_cast<int>(angle * (kAngleBins / 360.0f) + 0.5f) % kAngleBins;
-
-      const std::uint8_t* centre = blurred[static_cast<std::size_t>(i)].ptr<std::uint8_t>(y) + x;
-      const int* offset = offsets.data() + static_cast<std::ptrdiff_t>(bin) * kTests * 2;
-      for (int byte = 0; byte < kOrbDescriptorBytes; ++byte, offset += 16) {
-        unsigned bits = 0;
-        for (int bit = 0; bit < 8; ++bit)
-          bits |= static_cast<unsigned>(centre[offset[2 * bit]] < centre[offset[2 * bit + 1]]) << bit;
-        descriptor_bytes.push_back(static_cast<std::uint8_t>(bits));
-      }
-
+    for (std::size_t k = 0; k < level_keypoints_.size(); ++k) {
+      const cv::KeyPoint& described = level_keypoints_[k];
       Keypoint kp;
-      kp.raw = {(static_cast<float>(x) + 0.5f) * to0_x - 0.5f, (static_cast<float>(y) + 0.5f) * to0_y - 0.5f};
+      kp.raw = {(described.pt.x + 0.5f) * to0_x - 0.5f, (described.pt.y + 0.5f) * to0_y - 0.5f};
       kp.undistorted = kp.raw;
-      kp.angle_deg = angle;
-      kp.response = candidate.response;
+      kp.angle_deg = described.angle;
+      kp.response = described.response;
       kp.octave = i;
       features.keypoints.push_back(kp);
+      const std::uint8_t* row = level_descriptors_.ptr<std::uint8_t>(static_cast<int>(k));
+      descriptor_bytes.insert(descriptor_bytes.end(), row, row + kOrbDescriptorBytes);
     }
   }
 

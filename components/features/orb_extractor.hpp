@@ -2,8 +2,9 @@
 //
 // Input:  ImageFeatureInput: a grey CV_8UC1 image and the camera that took it (nullptr = no distortion).
 // Output: FeatureSet with descriptor_kind "orb256": keypoints (raw and undistorted level-0 pixels, octave,
-//         angle in [0, 360), FAST response), 256-bit rotated BRIEF descriptors (N x 32 CV_8UC1) and the
-//         scale pyramid. depth, right_u and words stay empty for later F components to fill.
+//         angle in [0, 360), FAST response), 256-bit descriptors (N x 32 CV_8UC1, row i belongs to
+//         keypoint i) and the scale pyramid. depth, right_u and words stay empty for later F components to
+//         fill.
 // Parameters (YAML key, default):
 //   features (1000)          number of features wanted over all levels
 //   levels (8)               pyramid levels
@@ -11,15 +12,21 @@
 //   fast_threshold (20)      FAST threshold tried first in every grid cell
 //   min_fast_threshold (7)   FAST threshold in cells where the first found nothing
 //   cell_size (30)           side of the grid cells of the adaptive threshold, pixels
-//   patch_size (31)          diameter of the orientation disc and of the descriptor patch, odd
+//   patch_size (31)          diameter of the orientation disc, odd (the descriptor patch is fixed, see below)
 //   edge_threshold (16)      border of each level where nothing is detected; >= patch_size / 2 + 1 so
-//                            that every patch lies inside the level image
+//                            that every orientation disc lies inside the level image
 //
 // Pipeline per level: FAST with the adaptive per-cell threshold, quadtree distribution to the level's share
-// of `features`, intensity-centroid orientation, rotated BRIEF on the Gaussian-blurred level.
+// of `features`, intensity-centroid orientation, then OpenCV's ORB descriptor (cv::ORB::compute with these
+// keypoints and angles: its learned 31x31 rotated-BRIEF pattern on the level smoothed 7x7, sigma 2).
+// The pyramid is built the way cv::ORB builds its own (same level sizes, INTER_LINEAR_EXACT from the level
+// above), so the descriptors are bit-identical to cv::ORB::compute on the input image for the same keypoints
+// (pt = level pixel * scale[octave], octave, angle). That is the descriptor every DBoW2 ORB vocabulary
+// (ORB-SLAM2's ORBvoc.txt, dbow2_small_vocab) was trained on, so those vocabularies apply to these features.
+// The rotated pattern reaches 18 pixels from its keypoint, so a keypoint closer than that to a level's edge
+// (possible with edge_threshold < 18) has a few tests in the reflect-101 border cv::ORB adds to every level.
 #pragma once
 
-#include <cstdint>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -27,6 +34,10 @@
 #include "components/features/feature_inputs.hpp"
 #include "core/entities/feature.hpp"
 #include "core/roles/roles.hpp"
+
+namespace cv {
+class ORB;
+}
 
 namespace modslam {
 
@@ -48,10 +59,11 @@ struct OrbExtractorOptions {
 struct OrbExtraction {
   FeatureSet features;
   // pyramid[i] is the (unblurred) input scaled to octave i, i.e. by 1 / features.pyramid.scale[i] with sizes
-  // rounded to whole pixels. A stereo matcher refines matches on these (a SAD window at the keypoint's
-  // octave) without rebuilding them. A level-i pixel (x, y) lies at ((x + 0.5) * W0 / Wi - 0.5,
-  // (y + 0.5) * H0 / Hi - 0.5) in the input (W, H = level widths and heights), which is how keypoints are
-  // mapped back. The levels are views into one buffer with a common row stride, owned by these Mats alone.
+  // rounded to whole pixels (bilinear, INTER_LINEAR_EXACT, from level i - 1, as cv::ORB builds its levels). A
+  // stereo matcher refines matches on these (a SAD window at the keypoint's octave) without rebuilding them.
+  // A level-i pixel (x, y) lies at ((x + 0.5) * W0 / Wi - 0.5, (y + 0.5) * H0 / Hi - 0.5) in the input (W, H
+  // = level widths and heights), which is how keypoints are mapped back. The levels are views into one buffer
+  // with a common row stride, owned by these Mats alone.
   std::vector<cv::Mat> pyramid;
 };
 
@@ -78,25 +90,20 @@ class OrbExtractor : public FComponent<ImageFeatureInput> {
   const std::vector<int>& featuresPerLevel() const { return features_per_level_; }
 
  private:
-  // One BRIEF test: compare the smoothed intensity at (x1, y1) with that at (x2, y2), offsets from the
-  // keypoint in pixels.
-  struct BriefTest {
-    std::int8_t x1, y1, x2, y2;
-  };
-
   void detect(const cv::Mat& level, const cv::Rect& region);
   float orientation(const cv::Mat& level, int x, int y) const;
 
   OrbExtractorOptions options_;
   ScalePyramid scales_;
   std::vector<int> features_per_level_;
-  std::vector<int> disc_half_width_;      // half-width of the orientation disc per row offset 0..radius
-  std::vector<BriefTest> rotated_tests_;  // 256 tests per angle bin, bin after bin
+  std::vector<int> disc_half_width_;  // half-width of the orientation disc per row offset 0..radius
+  cv::Ptr<cv::ORB> descriptor_;       // computes the descriptors only; its detector settings are unused
 
   // Scratch reused between calls, which saves the page faults of fresh buffers on every frame.
-  cv::Mat blurred_;
   std::vector<cv::KeyPoint> candidates_;
   std::vector<cv::KeyPoint> fast_output_;
+  std::vector<cv::KeyPoint> level_keypoints_;
+  cv::Mat level_descriptors_;
 };
 
 }  // namespace modslam

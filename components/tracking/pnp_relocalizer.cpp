@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <cstring>
 #include <functional>
 #include <limits>
 #include <string>
@@ -10,30 +9,21 @@
 
 #include <opencv2/calib3d.hpp>
 
+#include "components/features/orb_descriptor.hpp"
 #include "core/composition/component_registry.hpp"
 
 namespace modslam {
 
 namespace {
 
-constexpr int kDescriptorBytes = 32;  // 256-bit binary descriptors (orb256 and alike)
+// 256-bit binary descriptors (orb256 and alike): the rows orbDistance compares.
+constexpr int kDescriptorBytes = kOrbDescriptorBytes;
 
 // RANSAC settings: 4 px is a generous bound at fine octaves and still separates random matches; the iteration
 // cap only binds at inlier ratios below ~30%, since OpenCV lowers it adaptively as inliers are found.
 constexpr float kPnpReprojectionErrorPx = 4.0f;
 constexpr double kPnpConfidence = 0.99;
 constexpr int kPnpMaxIterations = 1000;
-
-int hamming256(const std::uint8_t* a, const std::uint8_t* b) {
-  int distance = 0;
-  for (int word = 0; word < kDescriptorBytes / 8; ++word) {
-    std::uint64_t x, y;  // memcpy: descriptor rows carry no alignment guarantee
-    std::memcpy(&x, a + 8 * word, 8);
-    std::memcpy(&y, b + 8 * word, 8);
-    distance += __builtin_popcountll(x ^ y);
-  }
-  return distance;
-}
 
 bool hasBinary256Descriptors(const FeatureSet& features) {
   return features.descriptors.type() == CV_8UC1 && features.descriptors.cols == kDescriptorBytes &&
@@ -64,7 +54,7 @@ std::vector<DescriptorMatch> matchDescriptors(const FeatureSet& frame,
     int best = std::numeric_limits<int>::max(), second = std::numeric_limits<int>::max();
     FeatureIndex best_index = 0;
     for (const FeatureIndex k : with_landmark) {
-      const int d = hamming256(query, keyframe.descriptors.ptr<std::uint8_t>(static_cast<int>(k)));
+      const int d = orbDistance(query, keyframe.descriptors.ptr<std::uint8_t>(static_cast<int>(k)));
       if (d < best) {
         second = best;
         best = d;
