@@ -1,5 +1,6 @@
 #include "services/synthetic/sequence_writer.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -26,7 +27,7 @@ namespace fs = std::filesystem;
 namespace {
 
 // Fast PNG encoding: at the default level encoding takes longer than rendering. Huffman-only coding is both
-// the fastest and, for these noisy images, about as small as full deflate.
+// the fastest and, for these noisy images, smaller than full deflate at level 1.
 const std::vector<int> kPngParameters = {cv::IMWRITE_PNG_COMPRESSION, 1, cv::IMWRITE_PNG_STRATEGY,
                                          cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY};
 

@@ -127,16 +127,18 @@ cv::Mat smoothNoise(const cv::Size& size, double cell, int channels, double ampl
   return fine;
 }
 
-// Low-frequency colour variation (35 cm) with a finer grey shading (5 cm), built on a grid of 1 cm cells
-// and only then interpolated to texel resolution, which keeps the float work tiny.
+// Low-frequency colour variation (35 cm cells) plus a finer grey shading with one random value per 5 cm cell,
+// both built on the 5 cm grid and only then interpolated to texel resolution, which keeps the float work
+// tiny.
 cv::Mat background(int width, int height, double texels_per_metre, double brightness, cv::RNG& rng) {
-  constexpr double kGridCell = 0.01;  // metres
-  const double grid_texels = kGridCell * texels_per_metre;
-  const cv::Size grid(static_cast<int>(std::ceil(width / grid_texels)) + 1,
-                      static_cast<int>(std::ceil(height / grid_texels)) + 1);
+  constexpr double kShadeCell = 0.05, kColourCell = 0.35;  // metres
+  const double cell_texels = kShadeCell * texels_per_metre;
+  const cv::Size grid(static_cast<int>(std::ceil(width / cell_texels)) + 1,
+                      static_cast<int>(std::ceil(height / cell_texels)) + 1);
   const cv::Scalar mean(rng.uniform(70.0, 190.0), rng.uniform(70.0, 190.0), rng.uniform(70.0, 190.0));
-  const cv::Mat colour = smoothNoise(grid, 0.35 / kGridCell, 3, 55.0, rng);
-  const cv::Mat shade = smoothNoise(grid, 0.05 / kGridCell, 1, 20.0, rng);
+  const cv::Mat colour = smoothNoise(grid, kColourCell / kShadeCell, 3, 55.0, rng);
+  cv::Mat shade(grid, CV_32FC1);
+  rng.fill(shade, cv::RNG::UNIFORM, cv::Scalar(-20.0), cv::Scalar(20.0));
   cv::Mat shade3;
   cv::merge(std::vector<cv::Mat>{shade, shade, shade}, shade3);
   cv::Mat grid_texels8;

@@ -33,16 +33,18 @@ cv::Mat recordDepth(const cv::Mat& depth, const cv::Mat& incidence_cosine, doubl
     throw std::invalid_argument("recordDepth needs CV_32FC1 depth and incidence images of one size");
   if (!(depth_scale > 0) || !(level >= 0))
     throw std::invalid_argument("recordDepth: bad depth scale or level");
+  cv::Mat standard_normal(depth.size(), CV_32FC1, cv::Scalar(0));
+  if (level > 0) rng.fill(standard_normal, cv::RNG::NORMAL, cv::Scalar(0.0), cv::Scalar(1.0));
   cv::Mat recorded(depth.size(), CV_16UC1);
   for (int v = 0; v < depth.rows; ++v) {
     const float* z = depth.ptr<float>(v);
     const float* cosine = incidence_cosine.ptr<float>(v);
+    const float* normal = standard_normal.ptr<float>(v);
     auto* out = recorded.ptr<std::uint16_t>(v);
     for (int u = 0; u < depth.cols; ++u) {
       out[u] = 0;
       if (!(z[u] > 0) || z[u] > kMaxSensorDepth || cosine[u] < kMinIncidenceCosine) continue;
-      const double noisy = z[u] + (level > 0 ? rng.gaussian(depthNoiseSigma(z[u], level)) : 0.0);
-      const double units = std::round(noisy * depth_scale);
+      const double units = std::round((z[u] + depthNoiseSigma(z[u], level) * normal[u]) * depth_scale);
       if (units >= 1 && units <= 65535) out[u] = static_cast<std::uint16_t>(units);
     }
   }
@@ -52,12 +54,10 @@ cv::Mat recordDepth(const cv::Mat& depth, const cv::Mat& incidence_cosine, doubl
 void addPixelNoise(cv::Mat& image, double level, cv::RNG& rng) {
   if (image.depth() != CV_8U) throw std::invalid_argument("addPixelNoise needs an 8-bit image");
   if (!(level > 0)) return;
-  cv::Mat noise(image.size(), CV_32FC(image.channels()));
+  // Integer noise added to integer pixels rounds exactly like adding real-valued noise and rounding after.
+  cv::Mat noise(image.size(), CV_16SC(image.channels()));
   rng.fill(noise, cv::RNG::NORMAL, cv::Scalar::all(0.0), cv::Scalar::all(kPixelNoiseGreyLevels * level));
-  cv::Mat noisy;
-  image.convertTo(noisy, CV_32F);
-  noisy += noise;
-  noisy.convertTo(image, CV_8U);
+  cv::add(image, noise, image, cv::noArray(), image.type());
 }
 
 }  // namespace modslam::synthetic

@@ -17,10 +17,10 @@ constexpr int kFaceAxes[3][2] = {{1, 2}, {0, 2}, {0, 1}};
 
 // Fixed Lambertian shading from a light above and to the side, baked into each face's texture: adjacent faces
 // of a box then differ in brightness (as they would under room lighting) while any world point keeps one
-// colour whatever the viewpoint.
+// colour whatever the viewpoint. The range is kept narrow so that no face loses the contrast ORB needs.
 double faceBrightness(const Eigen::Vector3d& normal) {
   const Eigen::Vector3d light = Eigen::Vector3d(0.4, 0.3, 1.0).normalized();
-  return 0.7 + 0.3 * std::max(0.0, normal.dot(light));
+  return 0.85 + 0.15 * std::max(0.0, normal.dot(light));
 }
 
 // Objects keep clear of the central area (|x| < 2.3, |y| < 1.6) where the trajectories run, and stand close

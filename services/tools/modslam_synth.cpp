@@ -1,6 +1,7 @@
 // modslam_synth: renders a synthetic RGB-D (TUM layout) or rectified stereo (EuRoC layout) sequence of the
 // textured room, with exact ground truth, for testing and benchmarking without real recordings.
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -28,9 +29,9 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"loop", "line", "figure8", "shake"}));
   app.add_flag("--stereo", stereo, "Rectified stereo pair (EuRoC layout) instead of RGB-D (TUM layout)");
   app.add_option("--noise", noise, "Noise level scaling pixel and depth noise; 0 = exact")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0.0, 100.0));
   app.add_option("--seed", seed, "Seed of the textures and the noise");
-  app.add_option("--fps", fps, "Frame rate in Hz")->check(CLI::PositiveNumber);
+  app.add_option("--fps", fps, "Frame rate in Hz")->check(CLI::Range(1.0, 1000.0));
   CLI11_PARSE(app, argc, argv);
 
   try {
