@@ -27,5 +27,8 @@ ctest "${ctest_args[@]}"
 if [ $tsan -eq 1 ]; then
   # Only the threaded parts (queues, snapshots, the tracking/mapping pipeline) to fit CI's time budget.
   bringup/build.sh tsan --target modslam_concurrency_tests
-  TSAN_OPTIONS="halt_on_error=1" ctest --test-dir build/tsan --output-on-failure -L threads --timeout 900
+  # OpenCV's own thread pool lives in uninstrumented libraries, so TSan cannot see its synchronisation:
+  # run OpenCV single-threaded here. bringup/tsan.supp lists the third-party code TSan cannot model.
+  OPENCV_FOR_THREADS_NUM=1 TSAN_OPTIONS="halt_on_error=1 suppressions=$PWD/bringup/tsan.supp" \
+    ctest --test-dir build/tsan --output-on-failure -L threads --timeout 900
 fi

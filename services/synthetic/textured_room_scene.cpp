@@ -1,10 +1,10 @@
 #include "services/synthetic/textured_room_scene.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
-
-#include <opencv2/core/utility.hpp>
+#include <thread>
 
 #include "services/synthetic/seed.hpp"
 
@@ -71,14 +71,22 @@ TexturedRoomScene::TexturedRoomScene(std::uint64_t seed)
       }
     }
   }
-  cv::parallel_for_(cv::Range(0, static_cast<int>(faces_.size())), [&](const cv::Range& range) {
-    for (int i = range.start; i < range.end; ++i) {
+  // Faces are independent: generate them on plain threads (not OpenCV's pool, whose synchronisation lives in
+  // uninstrumented libraries and so looks like a race to ThreadSanitizer).
+  std::atomic<std::size_t> next{0};
+  const auto worker = [&] {
+    for (std::size_t i = next++; i < faces_.size(); i = next++) {
       Face& face = faces_[i];
       face.texture =
           SurfaceTexture::generate(face.extent.x(), face.extent.y(), kTexelsPerMetre,
                                    mixSeed(seed, static_cast<std::uint64_t>(i)), faceBrightness(face.normal));
     }
-  });
+  };
+  std::vector<std::thread> pool(std::max(1u, std::thread::hardware_concurrency()));
+  for (auto& thread : pool)
+    thread = std::thread(worker);
+  for (auto& thread : pool)
+    thread.join();
 }
 
 SurfaceHit TexturedRoomScene::intersect(const Eigen::Vector3d& origin,
