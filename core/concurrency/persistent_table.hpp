@@ -29,7 +29,13 @@ class PersistentTable {
     if (!id.valid() || chunk >= chunks_->size() || !(*chunks_)[chunk]) return nullptr;
     return (*(*chunks_)[chunk])[id.value % kChunkSize];
   }
-  bool contains(IdType id) const { return get(id) != nullptr; }
+  // The value without touching its reference count, for hot loops; valid while this table is alive.
+  const Value* find(IdType id) const {
+    const std::size_t chunk = id.value / kChunkSize;
+    if (!id.valid() || chunk >= chunks_->size() || !(*chunks_)[chunk]) return nullptr;
+    return (*(*chunks_)[chunk])[id.value % kChunkSize].get();
+  }
+  bool contains(IdType id) const { return find(id) != nullptr; }
   std::size_t size() const { return size_; }
   bool empty() const { return size_ == 0; }
 

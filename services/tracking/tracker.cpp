@@ -121,7 +121,7 @@ Tracker::Tracker(TrackingSlots slots, TrackingSettings settings, const CameraCal
 
 const Landmark* Tracker::findLandmark(LandmarkId id) const {
   if (snapshot_)
-    if (const auto point = snapshot_->value.points.get(id)) return &point->landmark;
+    if (const MapPoint* point = snapshot_->value.points.find(id)) return &point->landmark;
   const auto it = pending_.find(id);
   return it == pending_.end() ? nullptr : &it->second;
 }
@@ -212,13 +212,14 @@ int Tracker::trackLocalMap(FrameState& frame, float radius, int& match_count,
   const KeyframeMap& map = snapshot_->value;
   ++frame_counter_;
   if (local_mark_.size() < landmark_ids_.allocated()) local_mark_.resize(landmark_ids_.allocated() + 1024, 0);
+  statistics_.grow(local_mark_.size());
 
   // Local keyframes: those observing what the frame already tracks, then their strongest neighbours.
   std::unordered_map<SampleId, int> observing;
   for (const LandmarkId id : frame.landmarks) {
     if (!id.valid()) continue;
     local_mark_[id.value] = frame_counter_;
-    if (const auto point = map.points.get(id))
+    if (const MapPoint* point = map.points.find(id))
       for (const auto& obs : point->observations)
         ++observing[obs.sample];
   }
@@ -254,7 +255,7 @@ int Tracker::trackLocalMap(FrameState& frame, float radius, int& match_count,
     if (lm.id.value >= local_mark_.size() || local_mark_[lm.id.value] == frame_counter_) return;
     local_mark_[lm.id.value] = frame_counter_;
     if (!inFrustum(lm, T_camera_world, centre, camera_)) return;
-    ++statistics_[lm.id].visible;
+    statistics_.addVisible(lm.id);
     candidates.push_back(candidateFrom(lm));
   };
   for (const SampleId id : local) {
@@ -262,7 +263,7 @@ int Tracker::trackLocalMap(FrameState& frame, float radius, int& match_count,
     if (!keyframe) continue;
     for (const LandmarkId lid : *keyframe->landmarks)
       if (lid.valid())
-        if (const auto point = map.points.get(lid)) consider(point->landmark);
+        if (const MapPoint* point = map.points.find(lid)) consider(point->landmark);
   }
   for (const auto& [id, lm] : pending_)
     consider(lm);
@@ -282,9 +283,7 @@ int Tracker::trackLocalMap(FrameState& frame, float radius, int& match_count,
   const int inliers = optimisePose(frame, all);
   for (const LandmarkId id : frame.landmarks)
     if (id.valid()) {
-      auto& s = statistics_[id];
-      ++s.found;
-      s.visible = std::max(s.visible, s.found);
+      statistics_.addFound(id);
     }
   return inliers;
 }
@@ -309,7 +308,7 @@ bool Tracker::relocalise(FrameState& frame) {
     candidate.features = keyframe->sample.features.get();
     candidate.landmark_world.resize(keyframe->landmarks->size());
     for (std::size_t i = 0; i < keyframe->landmarks->size(); ++i)
-      if (const auto point = map.points.get((*keyframe->landmarks)[i]))
+      if (const MapPoint* point = map.points.find((*keyframe->landmarks)[i]))
         candidate.landmark_world[i] = point->landmark.position_world;
     input.candidates.push_back(std::move(candidate));
   }
@@ -364,10 +363,7 @@ void Tracker::insertKeyframe(FrameState& frame, TrackingResult& result) {
 
   MapChange change;
   change.insertions.push_back(std::move(insertion));
-  change.statistics.reserve(statistics_.size());
-  for (const auto& [id, s] : statistics_)
-    change.statistics.push_back({id, s.visible, s.found});
-  statistics_.clear();
+  change.statistics = statistics_.drain();
   const SampleId id = change.insertions.front().sample.id;
   if (!keyframe_queue_.push(std::move(change))) {
     log::get("tracking")->warn("keyframe {} not sent: the mapping queue is closed", id.value);
@@ -390,11 +386,10 @@ void Tracker::decideKeyframe(FrameState& frame, TrackingResult& result, int inli
   if (!reference) return;  // our last keyframe is still on its way into the map: decide once it is there
   for (const LandmarkId id : *reference->landmarks) {
     if (!id.valid()) continue;
-    const auto point = map.points.get(id);
+    const MapPoint* point = map.points.find(id);
     if (!point) continue;
-    const auto recent = statistics_.find(id);  // found since the last keyframe, not yet in the map
-    const std::uint32_t found =
-        point->landmark.found_count + (recent == statistics_.end() ? 0 : recent->second.found);
+    // Found since the last keyframe, not yet in the map.
+    const std::uint32_t found = point->landmark.found_count + statistics_.foundOf(id);
     if (found >= std::uint32_t(settings_.reference_min_found)) ++input.reference_tracked_landmarks;
   }
   const double close = settings_.close_depth_baselines * baseline_;

@@ -131,7 +131,39 @@ class Tracker {
   int frames_since_keyframe_ = 0;
   int frames_since_relocalisation_ = 1000;
   std::string relocalisation_failure_;
-  std::unordered_map<LandmarkId, LandmarkStatistics> statistics_;  // sent with the next keyframe
+  // Found/visible counts since the last keyframe (sent with it), dense by landmark id because ids are
+  // dense: the per-candidate update is an index, not a hash. `touched` lists what to send and reset.
+  struct RecentStatistics {
+    std::vector<std::uint32_t> visible, found;
+    std::vector<LandmarkId> touched;
+    void grow(std::size_t n) {
+      if (visible.size() < n) visible.resize(n, 0), found.resize(n, 0);
+    }
+    void touch(LandmarkId id) {
+      if (visible[id.value] == 0 && found[id.value] == 0) touched.push_back(id);
+    }
+    void addVisible(LandmarkId id) {
+      touch(id);
+      ++visible[id.value];
+    }
+    void addFound(LandmarkId id) {
+      touch(id);
+      ++found[id.value];
+      visible[id.value] = std::max(visible[id.value], found[id.value]);
+    }
+    std::uint32_t foundOf(LandmarkId id) const { return id.value < found.size() ? found[id.value] : 0; }
+    std::vector<LandmarkStatistics> drain() {
+      std::vector<LandmarkStatistics> out;
+      out.reserve(touched.size());
+      for (const LandmarkId id : touched) {
+        out.push_back({id, visible[id.value], found[id.value]});
+        visible[id.value] = found[id.value] = 0;
+      }
+      touched.clear();
+      return out;
+    }
+  };
+  RecentStatistics statistics_;
   std::vector<std::uint64_t> local_mark_;  // per landmark id: frame it was last gathered
   std::uint64_t frame_counter_ = 0;
 };
