@@ -7,8 +7,9 @@
 #include <functional>
 #include <memory>
 #include <optional>
-#include <nlohmann/json_fwd.hpp>
 #include <vector>
+
+#include <nlohmann/json_fwd.hpp>
 
 #include "services/datasets/dataset.hpp"
 #include "services/pipeline/slam_pipeline.hpp"
