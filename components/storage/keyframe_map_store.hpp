@@ -27,8 +27,6 @@ class KeyframeMapStore : public DSComponent<MapChange, Versioned<KeyframeMap>> {
 
   void apply(const MapChange& change) override;
   std::shared_ptr<const Versioned<KeyframeMap>> snapshot() const override { return snapshots_.latest(); }
-  // Lets the writer role move to the thread that will apply changes from now on.
-  void releaseWriter() { snapshots_.releaseWriter(); }
 
   static void registerWith(ComponentRegistry& registry);
 

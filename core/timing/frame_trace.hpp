@@ -40,10 +40,6 @@ class FrameTrace {
     present_ |= static_cast<std::uint16_t>(1u << i);
   }
   bool has(Stage stage) const { return present_ & (1u << static_cast<std::size_t>(stage)); }
-  std::optional<SteadyClock::time_point> at(Stage stage) const {
-    if (!has(stage)) return std::nullopt;
-    return times_[static_cast<std::size_t>(stage)];
-  }
   // Milliseconds from `from` to `to`; nullopt when either stage was skipped (e.g. no local map when LOST).
   std::optional<double> millisecondsBetween(Stage from, Stage to) const {
     if (!has(from) || !has(to)) return std::nullopt;

@@ -55,9 +55,11 @@ int main(int argc, char** argv) {
   std::string config, dataset_dir, out_dir, calibration_override, log_level = "info";
   bool realtime = false, sequential = false;
   std::size_t max_frames = 0, first_frame = 0;
-  app.add_option("--config", config, "camera/composition config (bringup/config/*.yaml)")->required();
-  app.add_option("--dataset", dataset_dir, "dataset folder")->required();
-  app.add_option("--out", out_dir, "output folder")->required();
+  bool list_components = false;
+  app.add_option("--config", config, "camera/composition config (bringup/config/*.yaml)");
+  app.add_option("--dataset", dataset_dir, "dataset folder");
+  app.add_option("--out", out_dir, "output folder");
+  app.add_flag("--list-components", list_components, "print every registered component and exit");
   app.add_option("--calibration", calibration_override, "calibration YAML overriding config and dataset");
   app.add_flag("--realtime", realtime, "pace frames at the dataset's rate (frames may be dropped)");
   app.add_flag("--sequential", sequential, "run all groups on one thread (deterministic)");
@@ -65,6 +67,15 @@ int main(int argc, char** argv) {
   app.add_option("--max-frames", max_frames, "process at most this many frames (0 = all)");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off");
   CLI11_PARSE(app, argc, argv);
+  if (list_components) {
+    for (const auto& [name, summary] : builtinComponents().catalogue())
+      std::printf("%-28s %s\n", name.c_str(), summary.c_str());
+    return 0;
+  }
+  if (config.empty() || dataset_dir.empty() || out_dir.empty()) {
+    std::cerr << "modslam_run: --config, --dataset and --out are required (see --help)\n";
+    return 2;
+  }
 
   try {
     log::configure(log_level);

@@ -370,7 +370,6 @@ void Tracker::insertKeyframe(FrameState& frame, TrackingResult& result) {
     return;
   }
   reference_keyframe_ = id;
-  reference_features_ = frame.features;
   frames_since_keyframe_ = 0;
   result.keyframe = true;
   result.keyframe_id = id;

@@ -79,7 +79,6 @@ class Tracker {
 
   TrackingResult track(TracedFrame frame);
 
-  TrackingState state() const { return state_; }
   SE3 toCalibratedCamera(const SE3& T_world_tracked) const;
 
  private:
@@ -127,7 +126,6 @@ class Tracker {
   std::optional<FrameState> last_;
   std::optional<StampedPose> before_last_pose_;
   SampleId reference_keyframe_;
-  std::shared_ptr<const FeatureSet> reference_features_;  // of the last keyframe this tracker inserted
   int frames_since_keyframe_ = 0;
   int frames_since_relocalisation_ = 1000;
   std::string relocalisation_failure_;
