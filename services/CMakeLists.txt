@@ -4,7 +4,7 @@ file(GLOB_RECURSE MODSLAM_SERVICE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOUR
 list(FILTER MODSLAM_SERVICE_SOURCES EXCLUDE REGEX "/tools/")
 add_library(modslam_services ${MODSLAM_SERVICE_SOURCES})
 target_link_libraries(modslam_services
-  PUBLIC modslam_components opencv_imgcodecs nlohmann_json::nlohmann_json
+  PUBLIC modslam_components modslam_idl opencv_imgcodecs nlohmann_json::nlohmann_json
   PRIVATE modslam_warnings)
 
 # One executable per file in tools/: tools/modslam_eval.cpp -> bin/modslam_eval.

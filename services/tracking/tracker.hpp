@@ -123,6 +123,18 @@ class Tracker {
   TrackingState state_ = TrackingState::kNotInitialised;
   std::shared_ptr<const Versioned<KeyframeMap>> snapshot_;  // pinned for the current frame
   std::unordered_map<LandmarkId, Landmark> pending_;        // created here, not yet in a map version
+  // Keyframes sent to mapping that the pinned snapshot does not hold yet. ORB-SLAM2's tracker sees its new
+  // keyframe at once; reading these alongside the snapshot gives the same decisions however far behind
+  // the mapping thread is (without it, the frame after a keyframe chose the previous reference keyframe).
+  struct InFlightKeyframe {
+    SampleId id;
+    std::vector<LandmarkId> landmarks;           // its valid landmark ids, sorted
+    std::vector<LandmarkStatistics> statistics;  // sent with it, so not yet in the snapshot's counts
+  };
+  std::vector<InFlightKeyframe> in_flight_;
+  std::vector<std::uint32_t> in_flight_found_;  // per landmark id: found counts of in_flight_'s statistics
+  void forgetLandedKeyframes();
+  std::uint32_t foundCount(const Landmark& landmark) const;
   std::optional<FrameState> last_;
   std::optional<StampedPose> before_last_pose_;
   SampleId reference_keyframe_;
