@@ -1,3 +1,4 @@
-# Microsoft 7-Scenes (Kinect v1): intrinsics from the sequence's camera-intrinsics.txt, depth in millimetres.
+# Microsoft 7-Scenes (Kinect v1): colour intrinsics and the unregistered depth camera from
+# bringup/calibration/7scenes.yaml; depth in millimetres.
 extends: ../compositions/orbslam2.yaml
-camera: {calibration: dataset}
+camera: {calibration: ../calibration/7scenes.yaml}

@@ -67,14 +67,17 @@ FeatureSet RgbdDepthAssociation::extract(const RgbdDepthInput& input) {
   if (!input.features) throw std::invalid_argument("rgbd depth association: no features given");
   if (!input.camera) throw std::invalid_argument("rgbd depth association: no camera given");
   const PinholeCamera& camera = input.camera->camera;
-  if (input.depth.cols != camera.width() || input.depth.rows != camera.height())
+  if (!input.camera->unregistered_depth &&
+      (input.depth.cols != camera.width() || input.depth.rows != camera.height()))
     throw std::invalid_argument("rgbd depth association: depth image is " + std::to_string(input.depth.cols) +
                                 "x" + std::to_string(input.depth.rows) + " but the camera is " +
                                 std::to_string(camera.width()) + "x" + std::to_string(camera.height()));
 
   FeatureSet result = *input.features;
   const float bf = static_cast<float>(input.camera->bf());
-  if (input.depth.type() == CV_16UC1) {
+  if (input.camera->unregistered_depth) {
+    associate<float>(registerDepth(input.depth, *input.camera), 1.0f, options_, bf, result);
+  } else if (input.depth.type() == CV_16UC1) {
     if (!(input.camera->depth_scale > 0))
       throw std::invalid_argument("rgbd depth association: camera depth_scale must be positive");
     associate<std::uint16_t>(input.depth, static_cast<float>(1.0 / input.camera->depth_scale), options_, bf,
@@ -87,6 +90,54 @@ FeatureSet RgbdDepthAssociation::extract(const RgbdDepthInput& input) {
         std::to_string(input.depth.type()));
   }
   return result;
+}
+
+const cv::Mat& RgbdDepthAssociation::registerDepth(const cv::Mat& depth, const RgbdCamera& rgbd) {
+  const DepthSensor& sensor = *rgbd.unregistered_depth;
+  const PinholeCamera& dc = sensor.camera;
+  if (depth.cols != dc.width() || depth.rows != dc.height())
+    throw std::invalid_argument("rgbd depth association: depth image is " + std::to_string(depth.cols) + "x" +
+                                std::to_string(depth.rows) + " but the depth camera is " +
+                                std::to_string(dc.width()) + "x" + std::to_string(dc.height()));
+  if (depth.type() != CV_16UC1 && depth.type() != CV_32FC1)
+    throw std::invalid_argument("rgbd depth association: depth image must be CV_16UC1 or CV_32FC1");
+  const bool same_camera = rays_camera_.width() == dc.width() && rays_camera_.height() == dc.height() &&
+                           rays_camera_.fx() == dc.fx() && rays_camera_.fy() == dc.fy() &&
+                           rays_camera_.cx() == dc.cx() && rays_camera_.cy() == dc.cy();
+  if (!same_camera || depth_rays_.empty()) {
+    // Undistorting per pixel is the costly part and depends only on the depth camera.
+    depth_rays_.resize(std::size_t(dc.width()) * dc.height());
+    for (int v = 0; v < dc.height(); ++v)
+      for (int u = 0; u < dc.width(); ++u)
+        depth_rays_[std::size_t(v) * dc.width() + u] =
+            dc.unproject(dc.undistort(Eigen::Vector2d(u, v)), 1.0).cast<float>();
+    rays_camera_ = dc;
+  }
+  const PinholeCamera& cc = rgbd.camera;
+  registered_.create(cc.height(), cc.width(), CV_32FC1);
+  registered_.setTo(0.0f);
+  const Eigen::Matrix3f R = sensor.T_color_depth.rotation().toRotationMatrix().cast<float>();
+  const Eigen::Vector3f t = sensor.T_color_depth.translation().cast<float>();
+  const bool distorted = !cc.distortion().isZero();
+  const float to_metres = depth.type() == CV_16UC1 ? static_cast<float>(1.0 / rgbd.depth_scale) : 1.0f;
+  const auto fx = float(cc.fx()), fy = float(cc.fy()), cx = float(cc.cx()), cy = float(cc.cy());
+  for (int v = 0; v < depth.rows; ++v) {
+    for (int u = 0; u < depth.cols; ++u) {
+      const float z = depth.type() == CV_16UC1 ? float(depth.ptr<std::uint16_t>(v)[u]) * to_metres
+                                               : depth.ptr<float>(v)[u];
+      if (!(z > 0)) continue;  // no measurement (0 or NaN)
+      const Eigen::Vector3f p = R * (depth_rays_[std::size_t(v) * depth.cols + u] * z) + t;
+      if (!(p.z() > 0)) continue;
+      Eigen::Vector2f pixel(fx * p.x() / p.z() + cx, fy * p.y() / p.z() + cy);
+      if (distorted) pixel = cc.distort(pixel.cast<double>()).cast<float>();
+      const int col = static_cast<int>(std::floor(pixel.x() + 0.5f));
+      const int row = static_cast<int>(std::floor(pixel.y() + 0.5f));
+      if (col < 0 || row < 0 || col >= cc.width() || row >= cc.height()) continue;
+      float& target = registered_.ptr<float>(row)[col];
+      if (target == 0.0f || p.z() < target) target = p.z();  // the nearer surface occludes
+    }
+  }
+  return registered_;
 }
 
 void RgbdDepthAssociation::registerWith(ComponentRegistry& registry) {

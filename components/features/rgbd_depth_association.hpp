@@ -11,6 +11,9 @@
 //
 // The depth is read at the keypoint's raw pixel (rounded to the nearest one) because the depth image is
 // registered to the image as captured; right_u uses the undistorted u because it feeds pinhole geometry.
+// A camera with `unregistered_depth` has its depth image registered into the colour image first: every
+// depth pixel is moved into the colour camera and splatted to its nearest raw colour pixel, the nearest
+// surface winning (about 1 ms at 640x480).
 #pragma once
 
 #include "components/features/feature_inputs.hpp"
@@ -42,7 +45,14 @@ class RgbdDepthAssociation : public FComponent<RgbdDepthInput> {
   static void registerWith(ComponentRegistry& registry);
 
  private:
+  // Depth in metres registered to the raw colour image (0 where nothing projects).
+  const cv::Mat& registerDepth(const cv::Mat& depth, const RgbdCamera& camera);
+
   Options options_;
+  // Unit-depth rays of the depth camera's pixels, computed once per depth camera, and the output buffer.
+  std::vector<Eigen::Vector3f> depth_rays_;
+  PinholeCamera rays_camera_;
+  cv::Mat registered_;
 };
 
 }  // namespace modslam

@@ -49,6 +49,29 @@ PinholeCamera readPinhole(const YAML::Node& node, int width, int height, const s
   }
 }
 
+SE3 readTransform(const YAML::Node& node, const std::filesystem::path& path, const std::string& key) {
+  std::vector<double> values;
+  try {
+    values = node.as<std::vector<double>>();
+  } catch (const YAML::Exception&) {
+  }
+  if (values.size() != 16 && values.size() != 12)
+    throw CalibrationError(path.string() + ": '" + key + "' must have 12 or 16 row-major values");
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  for (std::size_t i = 0; i < values.size(); ++i)
+    m(i / 4, i % 4) = values[i];
+  return SE3::fromMatrix(m);
+}
+
+void writeTransform(YAML::Emitter& out, const char* key, const SE3& transform) {
+  const Eigen::Matrix4d m = transform.matrix();
+  std::vector<double> values;
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j)
+      values.push_back(m(i, j));
+  out << YAML::Key << key << YAML::Value << YAML::Flow << values;
+}
+
 void writePinhole(YAML::Emitter& out, const PinholeCamera& c) {
   out << YAML::Key << "fx" << YAML::Value << c.fx() << YAML::Key << "fy" << YAML::Value << c.fy();
   out << YAML::Key << "cx" << YAML::Value << c.cx() << YAML::Key << "cy" << YAML::Value << c.cy();
@@ -81,6 +104,14 @@ CameraCalibration parseCalibration(const YAML::Node& root, const std::string& or
     RgbdCamera rgbd{left, required<double>(root, "depth_scale", path),
                     root["baseline"] ? root["baseline"].as<double>() : 0.08};
     if (!(rgbd.depth_scale > 0)) throw CalibrationError(path.string() + ": 'depth_scale' must be positive");
+    if (const YAML::Node depth = root["depth_camera"]) {
+      const int depth_width = depth["width"] ? depth["width"].as<int>() : width;
+      const int depth_height = depth["height"] ? depth["height"].as<int>() : height;
+      DepthSensor sensor{readPinhole(depth, depth_width, depth_height, path, "depth_camera."), SE3()};
+      if (depth["T_color_depth"])
+        sensor.T_color_depth = readTransform(depth["T_color_depth"], path, "depth_camera.T_color_depth");
+      rgbd.unregistered_depth = sensor;
+    }
     return rgbd;
   }
   if (type == "stereo") {
@@ -89,13 +120,7 @@ CameraCalibration parseCalibration(const YAML::Node& root, const std::string& or
     stereo.rig.left = left;
     stereo.rig.right = root["right"] ? readPinhole(root["right"], width, height, path, "right.") : left;
     if (root["T_left_right"]) {
-      const auto values = root["T_left_right"].as<std::vector<double>>();
-      if (values.size() != 16 && values.size() != 12)
-        throw CalibrationError(path.string() + ": 'T_left_right' must have 12 or 16 row-major values");
-      Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-      for (std::size_t i = 0; i < values.size(); ++i)
-        m(i / 4, i % 4) = values[i];
-      stereo.rig.T_left_right = SE3::fromMatrix(m);
+      stereo.rig.T_left_right = readTransform(root["T_left_right"], path, "T_left_right");
     } else {
       const double baseline = required<double>(root, "baseline", path);
       stereo.rig.T_left_right = SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(baseline, 0, 0));
@@ -120,6 +145,14 @@ void saveCalibration(const CameraCalibration& calibration, const std::filesystem
           writePinhole(out, c.camera);
           out << YAML::Key << "depth_scale" << YAML::Value << c.depth_scale;
           out << YAML::Key << "baseline" << YAML::Value << c.baseline;
+          if (c.unregistered_depth) {
+            out << YAML::Key << "depth_camera" << YAML::Value << YAML::BeginMap;
+            out << YAML::Key << "width" << YAML::Value << c.unregistered_depth->camera.width();
+            out << YAML::Key << "height" << YAML::Value << c.unregistered_depth->camera.height();
+            writePinhole(out, c.unregistered_depth->camera);
+            writeTransform(out, "T_color_depth", c.unregistered_depth->T_color_depth);
+            out << YAML::EndMap;
+          }
         } else {
           out << YAML::Key << "type" << YAML::Value << "stereo";
           out << YAML::Key << "width" << YAML::Value << c.rig.left.width();
@@ -129,12 +162,7 @@ void saveCalibration(const CameraCalibration& calibration, const std::filesystem
           out << YAML::Key << "right" << YAML::Value << YAML::BeginMap;
           writePinhole(out, c.rig.right);
           out << YAML::EndMap;
-          const Eigen::Matrix4d m = c.rig.T_left_right.matrix();
-          std::vector<double> values;
-          for (int i = 0; i < 4; ++i)
-            for (int j = 0; j < 4; ++j)
-              values.push_back(m(i, j));
-          out << YAML::Key << "T_left_right" << YAML::Value << YAML::Flow << values;
+          writeTransform(out, "T_left_right", c.rig.T_left_right);
         }
       },
       calibration);

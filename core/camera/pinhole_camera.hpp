@@ -12,6 +12,8 @@
 
 #include <Eigen/Core>
 
+#include "core/geometry/se3.hpp"
+
 namespace modslam {
 
 struct RadTanDistortion {
@@ -54,13 +56,31 @@ class PinholeCamera {
   RadTanDistortion distortion_;
 };
 
-// RGB-D: a colour camera with a registered depth image. `depth_scale` converts stored depth units to metres
-// (TUM/Bonn 5000 per metre, 7-Scenes 1000). `baseline` is the virtual stereo baseline that turns depth into
-// a right-image coordinate u_r = u - bf / d, which lets the stereo residual serve RGB-D too.
+// A depth sensor whose images are not registered to the colour image (raw Kinect streams, 7-Scenes): its
+// own intrinsics and its pose in the colour camera frame. Depth association registers its images into the
+// colour camera before reading depth at the keypoints.
+struct DepthSensor {
+  PinholeCamera camera;
+  SE3 T_color_depth;  // maps points from the depth camera frame into the colour camera frame
+};
+
+// RGB-D: a colour camera with a depth image. `depth_scale` converts stored depth units to metres (TUM/Bonn
+// 5000 per metre, 7-Scenes 1000). `baseline` is the virtual stereo baseline that turns depth into a
+// right-image coordinate u_r = u - bf / d, which lets the stereo residual serve RGB-D too. Without
+// `unregistered_depth` the depth image is registered to the raw colour image pixel for pixel.
 struct RgbdCamera {
+  RgbdCamera() = default;
+  RgbdCamera(PinholeCamera camera_, double depth_scale_ = 5000.0, double baseline_ = 0.08,
+             std::optional<DepthSensor> unregistered_depth_ = std::nullopt)
+      : camera(std::move(camera_)),
+        depth_scale(depth_scale_),
+        baseline(baseline_),
+        unregistered_depth(std::move(unregistered_depth_)) {}
+
   PinholeCamera camera;
   double depth_scale = 5000.0;
   double baseline = 0.08;
+  std::optional<DepthSensor> unregistered_depth;
   double bf() const { return baseline * camera.fx(); }
 };
 

@@ -151,7 +151,13 @@ Decoded<CameraCalibration> decodeCalibration(const msg::CameraCalibration& m) {
       return reject("bad_calibration", "depth_scale must be positive");
     if (!(m.baseline() > 0) || !std::isfinite(m.baseline()))
       return reject("bad_calibration", "baseline must be positive");
-    return CameraCalibration(RgbdCamera{*left, m.depth_scale(), m.baseline()});
+    RgbdCamera rgbd{*left, m.depth_scale(), m.baseline()};
+    if (m.depth_unregistered()) {
+      const auto depth = intrinsicsFrom(m.depth(), "depth camera", error);
+      if (!depth) return reject("bad_calibration", error);
+      rgbd.unregistered_depth = DepthSensor{*depth, fromMessage(m.T_color_depth())};
+    }
+    return CameraCalibration(rgbd);
   }
   if (m.kind() != msg::CAMERA_STEREO)
     return reject("bad_calibration", "camera kind " + std::to_string(int(m.kind())) + " is unknown");
@@ -210,6 +216,13 @@ msg::CameraCalibration encodeCalibration(const CameraCalibration& calibration, c
     m.depth_scale(rgbd->depth_scale);
     m.baseline(rgbd->baseline);
     m.T_left_right(toMessage(SE3()));
+    m.depth_unregistered(rgbd->unregistered_depth.has_value());
+    if (rgbd->unregistered_depth) {
+      copyIntrinsics(rgbd->unregistered_depth->camera, m.depth());
+      m.T_color_depth(toMessage(rgbd->unregistered_depth->T_color_depth));
+    } else {
+      m.T_color_depth(toMessage(SE3()));
+    }
     return m;
   }
   const auto& stereo = std::get<StereoCalibration>(calibration);

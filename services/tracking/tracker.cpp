@@ -134,7 +134,9 @@ std::shared_ptr<const FeatureSet> Tracker::extractFeatures(const SensorFrame& se
   if (const auto* rgbd = std::get_if<RgbdFrame>(&sensor)) {
     if (stereo_) return error = "RGB-D frame sent to a stereo configuration", nullptr;
     if (error = checkImage(rgbd->color, camera_, "colour"); !error.empty()) return nullptr;
-    if (error = checkImage(rgbd->depth, camera_, "depth"); !error.empty()) return nullptr;
+    const PinholeCamera& depth_camera =
+        rgbd_->unregistered_depth ? rgbd_->unregistered_depth->camera : camera_;
+    if (error = checkImage(rgbd->depth, depth_camera, "depth"); !error.empty()) return nullptr;
     if (rgbd->depth.type() != CV_16UC1 && rgbd->depth.type() != CV_32FC1)
       return error = "depth must be 16UC1 or 32FC1", nullptr;
     cv::Mat grey;

@@ -145,6 +145,38 @@ TEST(RgbdDepthAssociation, RejectsMisSizedOrMistypedDepth) {
   EXPECT_THROW(association.extract({&features, cv::Mat(480, 640, CV_16UC1), nullptr}), std::invalid_argument);
 }
 
+// A depth camera with its own focal length, offset from the colour camera, looking at the slanted plane
+// z = 1.5 + 0.3 x (colour frame): the associated depth must be the plane's depth along each colour ray.
+TEST(RgbdDepthAssociation, RegistersAnUnregisteredDepthCameraIntoTheColourImage) {
+  RgbdCamera camera = makeCamera();  // colour: 525 px, distorted
+  const Eigen::Vector3d t(0.025, 0.004, 0.0);
+  camera.unregistered_depth =
+      DepthSensor{PinholeCamera(640, 480, 585, 585, 320, 240), SE3(Eigen::Quaterniond::Identity(), t)};
+  cv::Mat depth(480, 640, CV_32FC1);
+  for (int v = 0; v < depth.rows; ++v)
+    for (int u = 0; u < depth.cols; ++u) {
+      const Eigen::Vector3d ray((u - 320) / 585.0, (v - 240) / 585.0, 1.0);
+      // p_colour = s * ray + t on the plane: s * ray.z + t.z = 1.5 + 0.3 * (s * ray.x + t.x)
+      const double s_ray = (1.5 + 0.3 * t.x() - t.z()) / (ray.z() - 0.3 * ray.x());
+      depth.at<float>(v, u) = static_cast<float>(s_ray * ray.z());
+    }
+  // The colour camera sees wider than the depth camera: its left edge (u = 5) has no depth.
+  const std::vector<Eigen::Vector2f> raw = {{320, 240}, {150, 100}, {500, 400}, {420, 60}, {5, 240}};
+  const FeatureSet features = makeFeatures(camera.camera, raw);
+  RgbdDepthAssociation association(RgbdDepthAssociation::Options{});
+  const FeatureSet result = association.extract({&features, depth, &camera});
+  for (std::size_t i = 0; i + 1 < raw.size(); ++i) {
+    const Eigen::Vector2f& ideal = features.keypoints[i].undistorted;
+    const double qx = (ideal.x() - 319.5) / 525.0;
+    const double expected = 1.5 / (1.0 - 0.3 * qx);
+    EXPECT_NEAR(result.depth[i], expected, 0.01) << "feature at " << raw[i].transpose();
+    EXPECT_NEAR(result.right_u[i], ideal.x() - camera.bf() / result.depth[i], 1e-3);
+  }
+  EXPECT_EQ(result.depth.back(), -1.0f);
+  // The same association again reuses its per-pixel rays and gives the same answer.
+  EXPECT_EQ(association.extract({&features, depth, &camera}).depth, result.depth);
+}
+
 TEST(RgbdDepthAssociation, ParametersRejectBadValuesNamingTheKey) {
   for (const auto& [yaml, key] :
        std::vector<std::pair<std::string, std::string>>{{"{min_depth: 0}", "min_depth"},

@@ -101,6 +101,42 @@ TEST(Calibration, SaveLoadRoundTrip) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(Calibration, UnregisteredDepthCameraRoundTripsAndParses) {
+  const auto dir = std::filesystem::temp_directory_path() / "modslam_calibration_depth";
+  std::filesystem::create_directories(dir);
+  const RgbdCamera rgbd{PinholeCamera(640, 480, 525, 525, 320, 240), 1000.0, 0.08,
+                        DepthSensor{PinholeCamera(320, 240, 290, 291, 160, 120),
+                                    SE3(Eigen::Quaterniond::Identity(), {0.025, -0.001, 0.002})}};
+  saveCalibration(rgbd, dir / "rgbd.yaml");
+  const auto loaded = std::get<RgbdCamera>(loadCalibration(dir / "rgbd.yaml"));
+  ASSERT_TRUE(loaded.unregistered_depth);
+  EXPECT_EQ(loaded.unregistered_depth->camera.width(), 320);
+  EXPECT_DOUBLE_EQ(loaded.unregistered_depth->camera.fy(), 291);
+  EXPECT_NEAR(loaded.unregistered_depth->T_color_depth.translation().x(), 0.025, 1e-12);
+
+  // The shipped 7-Scenes file: colour 525, depth 585 at the colour size, identity extrinsics.
+  const auto seven = std::get<RgbdCamera>(
+      loadCalibration(std::filesystem::path(MODSLAM_SOURCE_DIR) / "bringup/calibration/7scenes.yaml"));
+  EXPECT_DOUBLE_EQ(seven.camera.fx(), 525);
+  ASSERT_TRUE(seven.unregistered_depth);
+  EXPECT_DOUBLE_EQ(seven.unregistered_depth->camera.fx(), 585);
+  EXPECT_EQ(seven.unregistered_depth->camera.width(), 640);
+  EXPECT_NEAR(seven.unregistered_depth->T_color_depth.translation().norm(), 0, 1e-12);
+
+  {
+    std::ofstream f(dir / "bad.yaml");
+    f << "type: rgbd\nwidth: 640\nheight: 480\nfx: 500\nfy: 500\ncx: 320\ncy: 240\ndepth_scale: 1000\n"
+         "depth_camera: {fx: 585, fy: 585, cx: 320, cy: 240, T_color_depth: [1, 0, 0]}\n";
+  }
+  try {
+    loadCalibration(dir / "bad.yaml");
+    FAIL() << "a 3-value T_color_depth was accepted";
+  } catch (const CalibrationError& e) {
+    EXPECT_NE(std::string(e.what()).find("depth_camera.T_color_depth"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Calibration, ErrorsNameFileAndKey) {
   const auto dir = std::filesystem::temp_directory_path() / "modslam_calibration_errors";
   std::filesystem::create_directories(dir);

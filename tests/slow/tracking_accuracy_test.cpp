@@ -1,5 +1,8 @@
-// Acceptance of the tracking group on synthetic sequences with exact ground truth: every frame tracked and
-// the ATE bounds of issue 3, with tracking + keyframe insertion only (no local BA, no loop closing).
+// Acceptance of the tracking group: every frame tracked and the ATE bounds of issue 3, with tracking +
+// keyframe insertion only (no local BA, no loop closing), on synthetic sequences with exact ground truth and
+// on the shared real 7-Scenes clip when it is present.
+#include <filesystem>
+
 #include <gtest/gtest.h>
 
 #include "components/component_catalogue.hpp"
@@ -50,6 +53,28 @@ INSTANTIATE_TEST_SUITE_P(Synthetic, TrackingAccuracy,
                          [](const auto& info) {
                            return std::string(info.param.stereo ? "Stereo" : "Rgbd") + "Loop";
                          });
+
+// Real Kinect data: the threaded pipeline as modslam_run runs it, with the shipped 7-Scenes configuration.
+TEST(TrackingAccuracyReal, SevenScenesEveryFrameTrackedWithinSixCentimetres) {
+  const std::filesystem::path root = std::filesystem::path(MODSLAM_SHARED_DATA_DIR) / "7scenes_tsdf1000";
+  if (!std::filesystem::exists(root))
+    GTEST_SKIP() << "shared data set 7scenes_tsdf1000 not found at " << root << "; skipping";
+  const std::filesystem::path source(MODSLAM_SOURCE_DIR);
+  const auto dataset = openDataset(root, source / "bringup/calibration/7scenes.yaml");
+  Composition composition = Composition::load(source / "bringup/config/7scenes.yaml");
+  composition.raw("camera");
+  const DatasetRunResult run =
+      runOnDataset(*dataset, composition, builtinComponents(), dataset->calibration(), DatasetRunOptions{});
+
+  ASSERT_EQ(run.results.size(), dataset->size());
+  for (const auto& r : run.results)
+    EXPECT_TRUE(r.pose_valid) << "frame " << r.sequence << ": " << r.reason;
+  const auto evaluation = evaluateTrajectory(dataset->groundTruth(), run.trajectory, EvaluationOptions{});
+  EXPECT_EQ(evaluation.matched_poses, dataset->size());
+  EXPECT_LE(evaluation.ate_m.rmse, 0.06);
+  std::printf("7scenes_tsdf1000: ATE RMSE %.3f cm over %zu poses, %zu keyframes\n",
+              100 * evaluation.ate_m.rmse, evaluation.matched_poses, run.keyframes.size());
+}
 
 }  // namespace
 }  // namespace modslam
