@@ -25,26 +25,32 @@ void PrintTo(const AccuracyCase& c, std::ostream* os) {
 
 class TrackingAccuracy : public ::testing::TestWithParam<AccuracyCase> {};
 
+// Runs the threaded pipeline over the whole dataset as modslam_run does and checks the acceptance figures.
+void expectEveryFrameTrackedWithin(const Dataset& dataset, Composition& composition, double max_ate_m,
+                                   const std::string& name) {
+  composition.raw("camera");
+  const DatasetRunResult run =
+      runOnDataset(dataset, composition, builtinComponents(), dataset.calibration(), DatasetRunOptions{});
+  ASSERT_EQ(run.results.size(), dataset.size());
+  for (const auto& r : run.results)
+    EXPECT_TRUE(r.pose_valid) << "frame " << r.sequence << ": " << r.reason;
+  const auto evaluation = evaluateTrajectory(dataset.groundTruth(), run.trajectory, EvaluationOptions{});
+  EXPECT_EQ(evaluation.matched_poses, dataset.size());
+  EXPECT_LE(evaluation.ate_m.rmse, max_ate_m);
+  ::testing::Test::RecordProperty("ate_rmse_cm", std::to_string(100 * evaluation.ate_m.rmse));
+  std::printf("%s: ATE RMSE %.3f cm over %zu poses, %zu keyframes, %zu map points\n", name.c_str(),
+              100 * evaluation.ate_m.rmse, evaluation.matched_poses, run.keyframes.size(),
+              run.map->value.points.size());
+}
+
 TEST_P(TrackingAccuracy, EveryFrameTrackedWithinTheAteBound) {
   const AccuracyCase c = GetParam();
   const auto directory = testing::cachedSyntheticSequence(c.trajectory, 600, c.stereo);
   const auto dataset = openDataset(directory);
   Composition composition = Composition::load(std::string(MODSLAM_SOURCE_DIR) + "/bringup/config/" +
                                               (c.stereo ? "synthetic_stereo.yaml" : "synthetic_rgbd.yaml"));
-  composition.raw("camera");
-  const DatasetRunResult run =
-      runOnDataset(*dataset, composition, builtinComponents(), dataset->calibration(), DatasetRunOptions{});
-
-  ASSERT_EQ(run.results.size(), dataset->size());
-  for (const auto& r : run.results)
-    EXPECT_TRUE(r.pose_valid) << "frame " << r.sequence << ": " << r.reason;
-  const auto evaluation = evaluateTrajectory(dataset->groundTruth(), run.trajectory, EvaluationOptions{});
-  EXPECT_EQ(evaluation.matched_poses, dataset->size());
-  EXPECT_LE(evaluation.ate_m.rmse, c.max_ate_m);
-  RecordProperty("ate_rmse_cm", std::to_string(100 * evaluation.ate_m.rmse));
-  std::printf("%s %s: ATE RMSE %.3f cm over %zu poses, %zu keyframes, %zu map points\n", c.trajectory,
-              c.stereo ? "stereo" : "rgbd", 100 * evaluation.ate_m.rmse, evaluation.matched_poses,
-              run.keyframes.size(), run.map->value.points.size());
+  expectEveryFrameTrackedWithin(*dataset, composition, c.max_ate_m,
+                                std::string(c.trajectory) + (c.stereo ? " stereo" : " rgbd"));
 }
 
 INSTANTIATE_TEST_SUITE_P(Synthetic, TrackingAccuracy,
@@ -62,18 +68,7 @@ TEST(TrackingAccuracyReal, SevenScenesEveryFrameTrackedWithinSixCentimetres) {
   const std::filesystem::path source(MODSLAM_SOURCE_DIR);
   const auto dataset = openDataset(root, source / "bringup/calibration/7scenes.yaml");
   Composition composition = Composition::load(source / "bringup/config/7scenes.yaml");
-  composition.raw("camera");
-  const DatasetRunResult run =
-      runOnDataset(*dataset, composition, builtinComponents(), dataset->calibration(), DatasetRunOptions{});
-
-  ASSERT_EQ(run.results.size(), dataset->size());
-  for (const auto& r : run.results)
-    EXPECT_TRUE(r.pose_valid) << "frame " << r.sequence << ": " << r.reason;
-  const auto evaluation = evaluateTrajectory(dataset->groundTruth(), run.trajectory, EvaluationOptions{});
-  EXPECT_EQ(evaluation.matched_poses, dataset->size());
-  EXPECT_LE(evaluation.ate_m.rmse, 0.06);
-  std::printf("7scenes_tsdf1000: ATE RMSE %.3f cm over %zu poses, %zu keyframes\n",
-              100 * evaluation.ate_m.rmse, evaluation.matched_poses, run.keyframes.size());
+  expectEveryFrameTrackedWithin(*dataset, composition, 0.06, "7scenes_tsdf1000");
 }
 
 }  // namespace
