@@ -32,3 +32,10 @@ modslam_test_folder(concurrency LABEL threads)
 modslam_test_folder(services)
 modslam_test_folder(components)
 modslam_test_folder(slow LABEL slow)
+
+# The DDS processes as users run them (modslamd, modslam_play, modslam_record): a shell script, since it is
+# about separate processes, their exit codes and what they leave behind.
+add_test(NAME integration.dds_processes
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/dds_processes_test.sh
+                 $<TARGET_FILE_DIR:modslamd> ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/integration/dds_processes)
+set_tests_properties(integration.dds_processes PROPERTIES LABELS slow TIMEOUT 300)

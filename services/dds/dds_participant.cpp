@@ -30,13 +30,18 @@ fdds::DomainParticipantQos defaultParticipantQos(const std::string& name) {
   return qos;
 }
 
-}  // namespace
+// One sample per instance and no cap on instances: Fast DDS's default resource limits allow 10 instances per
+// writer and reader, which would cap the map at 10 keyframes and 10 point chunks.
+void unlimitedInstances(fdds::ResourceLimitsQosPolicy& limits) {
+  // 0, not LENGTH_UNLIMITED: Fast DDS 2.9 creates a writer with -1 but then refuses every write to it.
+  limits.max_instances = 0;
+  limits.max_samples = 0;
+  limits.max_samples_per_instance = 1;
+}
 
-fdds::DataWriterQos writerQos(TopicKind kind) {
-  fdds::DataWriterQos qos = fdds::DATAWRITER_QOS_DEFAULT;
-  // Large samples are fragmented and sent from Fast DDS's own thread, so a writer never blocks its caller
-  // on the network.
-  qos.publish_mode().kind = fdds::ASYNCHRONOUS_PUBLISH_MODE;
+// Reliability, durability, history and limits of a topic kind; writers and readers of a kind must agree.
+template <class Qos>
+Qos withKind(Qos qos, TopicKind kind) {
   switch (kind) {
     case TopicKind::kSensorStream:
       qos.reliability().kind = fdds::BEST_EFFORT_RELIABILITY_QOS;
@@ -50,6 +55,7 @@ fdds::DataWriterQos writerQos(TopicKind kind) {
       qos.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
       qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
       qos.history().depth = 1;
+      unlimitedInstances(qos.resource_limits());
       break;
     case TopicKind::kEventStream:
       qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
@@ -61,30 +67,18 @@ fdds::DataWriterQos writerQos(TopicKind kind) {
   return qos;
 }
 
+}  // namespace
+
+fdds::DataWriterQos writerQos(TopicKind kind) {
+  fdds::DataWriterQos qos = fdds::DATAWRITER_QOS_DEFAULT;
+  // Large samples are fragmented and sent from Fast DDS's own thread, so a writer never blocks its caller
+  // on the network.
+  qos.publish_mode().kind = fdds::ASYNCHRONOUS_PUBLISH_MODE;
+  return withKind(qos, kind);
+}
+
 fdds::DataReaderQos readerQos(TopicKind kind) {
-  fdds::DataReaderQos qos = fdds::DATAREADER_QOS_DEFAULT;
-  switch (kind) {
-    case TopicKind::kSensorStream:
-      qos.reliability().kind = fdds::BEST_EFFORT_RELIABILITY_QOS;
-      qos.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
-      qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-      qos.history().depth = 2;
-      break;
-    case TopicKind::kLatched:
-    case TopicKind::kKeyedState:
-      qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
-      qos.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
-      qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-      qos.history().depth = 1;
-      break;
-    case TopicKind::kEventStream:
-      qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
-      qos.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
-      qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-      qos.history().depth = 100;
-      break;
-  }
-  return qos;
+  return withKind(fdds::DATAREADER_QOS_DEFAULT, kind);
 }
 
 Participant::Participant(const ParticipantOptions& options) : domain_(options.domain) {

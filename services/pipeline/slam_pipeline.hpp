@@ -70,6 +70,9 @@ class SlamPipeline {
   // Accepts a frame (stamped `received` now). Returns false if it was rejected or dropped by the queue.
   bool submit(SensorFrame frame);
   bool submit(TracedFrame frame);
+  // The next submitted frame may be stamped earlier than the last one: a restarted camera or player begins a
+  // new stream. Called from the submitting thread; the map and the tracker's state are kept.
+  void startNewStream() { last_stamp_.reset(); }
   template <class Rep, class Period>
   std::optional<TrackingResult> nextResult(std::chrono::duration<Rep, Period> timeout) {
     return results_.pop(timeout);

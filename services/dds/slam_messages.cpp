@@ -1,0 +1,262 @@
+#include "services/dds/slam_messages.hpp"
+
+#include <cmath>
+#include <limits>
+#include <set>
+
+#include "services/dds/common_messages.hpp"
+#include "services/reporting/latency_statistics.hpp"
+
+namespace modslam::dds {
+
+namespace {
+
+constexpr Stage kPipelineStages[] = {Stage::kDequeued,        Stage::kFeaturesDone,    Stage::kMotionTracked,
+                                     Stage::kLocalMapTracked, Stage::kKeyframeDecided, Stage::kPosePublished};
+
+// Index order of StageTimingWindow::FrameDurations: the pipeline stages, then the spans.
+constexpr std::string_view kSpanNames[] = {"tracking", "end_to_end", "transport", "sensor_to_pose"};
+
+std::string_view reportedStageName(std::size_t index) {
+  constexpr std::size_t pipeline = std::size(kPipelineStages);
+  return index < pipeline ? stageName(kPipelineStages[index]) : kSpanNames[index - pipeline];
+}
+
+std::optional<double> nanosecondsToMilliseconds(std::int64_t from_ns, std::int64_t to_ns) {
+  if (from_ns == 0 || to_ns == 0) return std::nullopt;
+  return double(to_ns - from_ns) * 1e-6;
+}
+
+msg::QueueStatus queueStatus(const std::string& name, const QueueCounters& counters) {
+  msg::QueueStatus q;
+  q.name(name);
+  q.depth(static_cast<std::uint32_t>(counters.depth));
+  q.capacity(static_cast<std::uint32_t>(counters.capacity));
+  q.high_water(static_cast<std::uint32_t>(counters.high_water));
+  q.pushed(counters.pushed);
+  q.dropped(counters.dropped);
+  return q;
+}
+
+}  // namespace
+
+msg::TrackingState toMessage(TrackingState state) {
+  switch (state) {
+    case TrackingState::kNotInitialised:
+      return msg::TRACKING_NOT_INITIALISED;
+    case TrackingState::kOk:
+      return msg::TRACKING_OK;
+    case TrackingState::kLost:
+      return msg::TRACKING_LOST;
+    case TrackingState::kRelocalised:
+      return msg::TRACKING_RELOCALISED;
+  }
+  return msg::TRACKING_LOST;
+}
+
+msg::PoseEstimate encodePose(const TrackingResult& result, const InputStamps& input,
+                             std::int64_t published_ns) {
+  msg::PoseEstimate m;
+  m.stamp(toTimeMessage(result.stamp));
+  m.frame_number(result.sequence);
+  m.state(toMessage(result.state));
+  m.pose_valid(result.pose_valid);
+  m.pose().pose(toMessage(result.pose_valid ? result.T_world_camera : SE3()));
+  m.pose().covariance_known(false);  // the tracker reports inliers, not a covariance
+  m.reason(result.reason);
+  m.is_keyframe(result.keyframe);
+  m.keyframe_id(result.keyframe ? result.keyframe_id.value : 0);
+  m.features(static_cast<std::uint32_t>(result.features));
+  m.inliers(static_cast<std::uint32_t>(result.inliers));
+  m.map_version(result.map_version);
+
+  const auto reached = [&](Stage stage) -> std::int64_t {
+    const auto ms = result.trace.millisecondsBetween(Stage::kReceived, stage);
+    if (!ms || input.received_ns == 0) return 0;
+    return input.received_ns + std::llround(*ms * 1e6);
+  };
+  msg::LatencyTrace& trace = m.trace();
+  trace.published_by_sensor_ns(input.published_by_sensor_ns);
+  trace.received_ns(input.received_ns);
+  trace.features_done_ns(reached(Stage::kFeaturesDone));
+  trace.pose_done_ns(reached(Stage::kLocalMapTracked));
+  trace.pose_published_ns(published_ns);
+  return m;
+}
+
+msg::Keyframe encodeKeyframe(const Keyframe& keyframe, std::uint64_t map_version,
+                             const CameraPoseConversion& to_calibrated) {
+  msg::Keyframe m;
+  m.id(keyframe.sample.id.value);
+  m.stamp(toTimeMessage(keyframe.sample.stamp));
+  m.pose(toMessage(to_calibrated(keyframe.sample.T_world_camera)));
+  std::uint32_t landmarks = 0;
+  if (keyframe.landmarks)
+    for (const LandmarkId& id : *keyframe.landmarks)
+      landmarks += id.valid();
+  m.landmarks(landmarks);
+  // Sample ids are allocated per keyframe from 0, so the root is keyframe 0 and "parent 0" names it.
+  m.parent(keyframe.parent.valid() ? keyframe.parent.value : 0);
+  m.map_version(map_version);
+  return m;
+}
+
+msg::MapPointChunk encodeMapPointChunk(const KeyframeMap& map, std::uint32_t chunk,
+                                       std::uint32_t points_per_chunk, std::uint64_t map_version) {
+  msg::MapPointChunk m;
+  m.chunk(chunk);
+  m.points_per_chunk(points_per_chunk);
+  m.map_version(map_version);
+  const std::uint64_t first = std::uint64_t(chunk) * points_per_chunk;
+  for (std::uint64_t id = first; id < first + points_per_chunk; ++id) {
+    const MapPoint* point = map.points.find(LandmarkId(id));
+    if (!point) continue;
+    msg::MapPoint p;
+    p.id(id);
+    p.position().x(point->landmark.position_world.x());
+    p.position().y(point->landmark.position_world.y());
+    p.position().z(point->landmark.position_world.z());
+    p.observations(static_cast<std::uint32_t>(point->observations.size()));
+    m.points().push_back(std::move(p));
+  }
+  return m;
+}
+
+MapUpdate mapUpdate(const KeyframeMap& previous, const Versioned<KeyframeMap>& current,
+                    std::uint32_t points_per_chunk, const CameraPoseConversion& to_calibrated) {
+  MapUpdate update;
+  const KeyframeMap& now = current.value;
+  const std::uint64_t version = current.version;
+
+  bool existing_keyframe_moved = false;
+  now.keyframes.forEach([&](const std::shared_ptr<const Keyframe>& keyframe) {
+    const Keyframe* before = previous.keyframes.find(keyframe->sample.id);
+    if (before == keyframe.get()) return;
+    msg::Keyframe message = encodeKeyframe(*keyframe, version, to_calibrated);
+    if (before) {
+      const msg::Keyframe old = encodeKeyframe(*before, version, to_calibrated);
+      if (old == message) return;
+      existing_keyframe_moved = existing_keyframe_moved || !(old.pose() == message.pose());
+    }
+    update.keyframes.push_back(std::move(message));
+  });
+  previous.keyframes.forEach([&](const std::shared_ptr<const Keyframe>& keyframe) {
+    if (!now.keyframes.contains(keyframe->sample.id))
+      update.removed_keyframes.push_back(keyframe->sample.id.value);
+  });
+
+  std::set<std::uint32_t> candidate_chunks;
+  now.points.forEach([&](const std::shared_ptr<const MapPoint>& point) {
+    if (previous.points.find(point->landmark.id) != point.get())
+      candidate_chunks.insert(chunkOf(point->landmark.id, points_per_chunk));
+  });
+  previous.points.forEach([&](const std::shared_ptr<const MapPoint>& point) {
+    if (!now.points.contains(point->landmark.id))
+      candidate_chunks.insert(chunkOf(point->landmark.id, points_per_chunk));
+  });
+  for (const std::uint32_t chunk : candidate_chunks) {
+    msg::MapPointChunk message = encodeMapPointChunk(now, chunk, points_per_chunk, version);
+    if (message.points().empty()) {
+      update.emptied_chunks.push_back(chunk);  // only removals lead here, so the chunk held points before
+      continue;
+    }
+    if (encodeMapPointChunk(previous, chunk, points_per_chunk, version).points() == message.points())
+      continue;
+    update.chunks.push_back(std::move(message));
+  }
+
+  if (existing_keyframe_moved) {
+    msg::KeyframeTrajectory trajectory;
+    trajectory.map_version(version);
+    now.keyframes.forEach([&](const std::shared_ptr<const Keyframe>& keyframe) {
+      msg::KeyframePose pose;
+      pose.id(keyframe->sample.id.value);
+      pose.stamp(toTimeMessage(keyframe->sample.stamp));
+      pose.pose(toMessage(to_calibrated(keyframe->sample.T_world_camera)));
+      trajectory.keyframes().push_back(std::move(pose));
+    });
+    update.trajectory = std::move(trajectory);
+  }
+  return update;
+}
+
+msg::Status encodeStatus(const DaemonHealth& health, const std::optional<PipelineCounters>& pipeline,
+                         double wall_clock_seconds) {
+  msg::Status m;
+  m.stamp(toTimeMessage(wall_clock_seconds));
+  m.uptime_s(health.uptime_s);
+  m.state(toMessage(health.state));
+  m.last_reason(health.last_reason);
+  m.input_fps(health.input_fps);
+  m.tracking_fps(health.tracking_fps);
+  m.frames_received(health.frames_received);
+  std::map<std::string, std::uint64_t> rejected = health.rejected;
+  m.queues().push_back(queueStatus("receive", health.receive_queue));
+  if (pipeline) {
+    m.frames_tracked(pipeline->tracked);
+    m.frames_lost(pipeline->lost);
+    m.keyframes_inserted(pipeline->keyframes_inserted);
+    m.queues().push_back(queueStatus("input", pipeline->input));
+    m.queues().push_back(queueStatus("results", pipeline->results));
+    m.queues().push_back(queueStatus("keyframes", pipeline->keyframes));
+    for (const auto& [reason, count] : pipeline->rejected)
+      rejected[reason] += count;
+  }
+  for (const auto& [reason, count] : rejected) {
+    msg::NamedCount entry;
+    entry.name(reason);
+    entry.count(count);
+    m.rejected().push_back(std::move(entry));
+  }
+  m.calibrated(health.calibrated);
+  m.map_version(health.map_version);
+  m.map_keyframes(health.map_keyframes);
+  m.map_points(health.map_points);
+  return m;
+}
+
+StageTimingWindow::StageTimingWindow(std::size_t frames) : capacity_(std::max<std::size_t>(frames, 1)) {}
+
+void StageTimingWindow::add(const TrackingResult& result, const msg::LatencyTrace& trace) {
+  static_assert(std::size(kPipelineStages) + std::size(kSpanNames) == kStages);
+  FrameDurations durations;
+  durations.fill(std::numeric_limits<double>::quiet_NaN());
+  const auto set = [&](std::size_t index, const std::optional<double>& ms) {
+    if (ms) durations[index] = *ms;
+  };
+  std::size_t index = 0;
+  for (const Stage stage : kPipelineStages)
+    set(index++, result.trace.stageMilliseconds(stage));
+  set(index++, result.trace.millisecondsBetween(Stage::kDequeued, Stage::kPosePublished));
+  set(index++, result.trace.millisecondsBetween(Stage::kReceived, Stage::kPosePublished));
+  set(index++, nanosecondsToMilliseconds(trace.published_by_sensor_ns(), trace.received_ns()));
+  set(index++, nanosecondsToMilliseconds(trace.published_by_sensor_ns(), trace.pose_published_ns()));
+  frames_.push_back(durations);
+  if (frames_.size() > capacity_) frames_.pop_front();
+}
+
+msg::StageTimings StageTimingWindow::summary(const msg::Time& stamp) const {
+  msg::StageTimings m;
+  m.stamp(stamp);
+  m.window_frames(static_cast<std::uint32_t>(frames_.size()));
+  for (std::size_t index = 0; index < kStages; ++index) {
+    std::vector<double> samples;
+    samples.reserve(frames_.size());
+    for (const FrameDurations& frame : frames_)
+      if (!std::isnan(frame[index])) samples.push_back(frame[index]);
+    if (samples.empty()) continue;
+    const LatencySummary s = summarizeLatency(std::move(samples));
+    msg::StageStatistics stage;
+    stage.stage(std::string(reportedStageName(index)));
+    stage.count(s.count);
+    stage.mean_ms(s.mean);
+    stage.p50_ms(s.p50);
+    stage.p90_ms(s.p90);
+    stage.p99_ms(s.p99);
+    stage.max_ms(s.max);
+    m.stages().push_back(std::move(stage));
+  }
+  return m;
+}
+
+}  // namespace modslam::dds

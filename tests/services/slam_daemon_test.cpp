@@ -1,0 +1,356 @@
+// modslamd's service in one process, on a DDS domain of its own: a camera participant publishes a
+// synthetic RGB-D clip (calibration after a first, early frame), an observer participant reads poses,
+// status and the map. Every good frame's pose must arrive; a frame before the calibration, a mis-sized,
+// a wrong-encoding, an out-of-order and a stereo frame must be counted on the status topic while the run
+// goes on; a restarted camera (new participant, stamps from the start again) and a writer whose stamps
+// jump back for good must be tracked again; a late map subscriber must receive every keyframe; stop()
+// must be clean and leave no shared memory behind.
+#include "services/daemon/slam_daemon.hpp"
+
+#include <algorithm>
+#include <condition_variable>
+#include <fstream>
+#include <functional>
+#include <mutex>
+#include <set>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include "components/component_catalogue.hpp"
+#include "modslam_idl/sensorsPubSubTypes.h"
+#include "modslam_idl/slamPubSubTypes.h"
+#include "services/datasets/dataset.hpp"
+#include "services/dds/sensor_messages.hpp"
+#include "tests/support/synthetic_sequences.hpp"
+
+namespace modslam {
+namespace {
+
+using namespace std::chrono_literals;
+namespace fdds = eprosima::fastdds::dds;
+
+constexpr std::size_t kFrames = 60;
+constexpr auto kPoseTimeout = 5s;
+constexpr auto kStatusTimeout = 5s;
+
+// Private to this test process, so parallel test runs never see each other's samples.
+int testDomain() {
+  return 100 + static_cast<int>(::getpid() % 100);
+}
+
+dds::ParticipantOptions participantOptions(const std::string& name) {
+  dds::ParticipantOptions options;
+  options.domain = testDomain();
+  options.name = name;
+  return options;
+}
+
+// The /dev/shm files this process has mapped: its participants' segments, port queues and their
+// semaphores. Other processes on the machine create and remove their own at any time, so only these are
+// checked for being left behind.
+std::set<std::string> sharedMemoryMappedHere() {
+  std::set<std::string> names;
+  std::ifstream maps("/proc/self/maps");
+  for (std::string line; std::getline(maps, line);) {
+    const auto at = line.find("/dev/shm/");
+    if (at == std::string::npos) continue;
+    std::string name = line.substr(at + std::string("/dev/shm/").size());
+    if (const auto deleted = name.find(" (deleted)"); deleted != std::string::npos) name.resize(deleted);
+    names.insert(name);
+  }
+  return names;
+}
+
+// Keeps every sample of one topic; its listener is detached before the collector goes away (the reader
+// itself goes with the participant).
+template <class Message, class PubSubType>
+class Collector : public fdds::DataReaderListener {
+ public:
+  Collector(dds::Participant& participant, const dds::TopicSpec& spec) {
+    reader_ = participant.createReader<PubSubType>(spec, this);
+  }
+  ~Collector() override { reader_->set_listener(nullptr, fdds::StatusMask::none()); }
+
+  bool waitForWriter() {
+    for (auto deadline = SteadyClock::now() + 5s; SteadyClock::now() < deadline;
+         std::this_thread::sleep_for(10ms)) {
+      fdds::SubscriptionMatchedStatus matched;
+      reader_->get_subscription_matched_status(matched);
+      if (matched.current_count > 0) return true;
+    }
+    return false;
+  }
+
+  void on_data_available(fdds::DataReader* reader) override {
+    Message message;
+    fdds::SampleInfo info;
+    while (reader->take_next_sample(&message, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      std::lock_guard lock(mutex_);
+      samples_.push_back(message);
+      arrived_.notify_all();
+    }
+  }
+
+  // Waits until `done(samples)` holds; false on timeout.
+  bool waitFor(const std::function<bool(const std::vector<Message>&)>& done,
+               std::chrono::milliseconds timeout) {
+    std::unique_lock lock(mutex_);
+    return arrived_.wait_for(lock, timeout, [&] { return done(samples_); });
+  }
+  std::vector<Message> samples() {
+    std::lock_guard lock(mutex_);
+    return samples_;
+  }
+
+ private:
+  fdds::DataReader* reader_ = nullptr;
+  std::mutex mutex_;
+  std::condition_variable arrived_;
+  std::vector<Message> samples_;
+};
+
+using PoseCollector = Collector<msg::PoseEstimate, msg::PoseEstimatePubSubType>;
+using StatusCollector = Collector<msg::Status, msg::StatusPubSubType>;
+using KeyframeCollector = Collector<msg::Keyframe, msg::KeyframePubSubType>;
+using ChunkCollector = Collector<msg::MapPointChunk, msg::MapPointChunkPubSubType>;
+
+std::uint64_t rejectedCount(const msg::Status& status, const std::string& reason) {
+  for (const auto& entry : status.rejected())
+    if (entry.name() == reason) return entry.count();
+  return 0;
+}
+
+std::uint64_t queuePushed(const msg::Status& status, const std::string& queue) {
+  for (const auto& entry : status.queues())
+    if (entry.name() == queue) return entry.pushed();
+  return 0;
+}
+
+// The camera side: a participant with the input writers, as a driver or modslam_play has.
+struct Camera {
+  Camera() : participant(participantOptions("test_camera")) {
+    calibration = participant.createWriter<msg::CameraCalibrationPubSubType>(dds::topics::kCalibration);
+    rgbd = participant.createWriter<msg::RgbdFramePubSubType>(dds::topics::kRgbdFrames);
+    stereo = participant.createWriter<msg::StereoFramePubSubType>(dds::topics::kStereoFrames);
+  }
+  // The daemon's frame readers have matched the writers.
+  bool waitForDaemon() {
+    for (auto deadline = SteadyClock::now() + 5s; SteadyClock::now() < deadline;
+         std::this_thread::sleep_for(10ms)) {
+      fdds::PublicationMatchedStatus rgbd_status, stereo_status;
+      rgbd->get_publication_matched_status(rgbd_status);
+      stereo->get_publication_matched_status(stereo_status);
+      if (rgbd_status.current_count > 0 && stereo_status.current_count > 0) return true;
+    }
+    return false;
+  }
+  void publish(msg::RgbdFrame message) {
+    message.publish_time_ns(dds::monotonicNanoseconds());
+    ASSERT_TRUE(rgbd->write(&message));
+  }
+
+  dds::Participant participant;
+  fdds::DataWriter* calibration = nullptr;
+  fdds::DataWriter* rgbd = nullptr;
+  fdds::DataWriter* stereo = nullptr;
+};
+
+bool hasPose(const std::vector<msg::PoseEstimate>& poses, std::uint64_t frame_number,
+             std::size_t occurrence) {
+  std::size_t seen = 0;
+  for (const auto& pose : poses)
+    seen += pose.frame_number() == frame_number;
+  return seen >= occurrence;
+}
+
+TEST(SlamDaemon, TracksALiveStreamCountsBadFramesSurvivesARestartAndStopsCleanly) {
+  const auto dataset = openDataset(testing::cachedSyntheticSequence("loop", 600, false, 1.0, int(kFrames)));
+  ASSERT_EQ(dataset->size(), kFrames);
+  const auto& camera_model = std::get<RgbdCamera>(dataset->calibration());
+  std::vector<msg::RgbdFrame> frames;
+  for (std::size_t i = 0; i < kFrames; ++i)
+    frames.push_back(
+        dds::encodeRgbdFrame(std::get<RgbdFrame>(dataset->load(i)), camera_model.depth_scale, "synthetic"));
+
+  DaemonOptions options;
+  options.config = std::string(MODSLAM_SOURCE_DIR) + "/bringup/config/synthetic_rgbd.yaml";
+  options.participant.domain = testDomain();
+  options.status_period = 200ms;
+  options.points_per_chunk = 64;  // many chunk instances: more than Fast DDS's default 10 per topic
+  auto daemon = std::make_unique<SlamDaemon>(options, builtinComponents());
+  daemon->start();
+
+  auto observer = std::make_unique<dds::Participant>(participantOptions("test_observer"));
+  auto poses = std::make_unique<PoseCollector>(*observer, dds::topics::kPose);
+  auto status = std::make_unique<StatusCollector>(*observer, dds::topics::kStatus);
+  const auto latest_status = [&](const std::function<bool(const msg::Status&)>& condition) {
+    return status->waitFor([&](const auto& all) { return !all.empty() && condition(all.back()); },
+                           kStatusTimeout);
+  };
+
+  auto camera = std::make_unique<Camera>();
+  ASSERT_TRUE(camera->waitForDaemon());
+
+  ASSERT_TRUE(poses->waitForWriter());
+  ASSERT_TRUE(status->waitForWriter());
+
+  // A frame before any calibration is counted, not tracked. Frames are best effort, so the first may go
+  // before the daemon's reader has matched this writer: repeat until one is counted.
+  bool counted = false;
+  for (int attempt = 0; attempt < 50 && !counted; ++attempt) {
+    camera->publish(frames[0]);
+    counted = status->waitFor(
+        [](const auto& all) { return !all.empty() && rejectedCount(all.back(), "missing_calibration") >= 1; },
+        100ms);
+  }
+  ASSERT_TRUE(counted);
+  EXPECT_FALSE(status->samples().back().calibrated());
+
+  msg::CameraCalibration calibration = dds::encodeCalibration(dataset->calibration(), "synthetic");
+  ASSERT_TRUE(camera->calibration->write(&calibration));
+  ASSERT_TRUE(latest_status([](const msg::Status& s) { return s.calibrated(); }));
+
+  msg::RgbdFrame mis_sized = frames[0];
+  mis_sized.width(mis_sized.width() / 2);
+  mis_sized.height(mis_sized.height() / 2);
+  mis_sized.color().resize(mis_sized.color().size() / 4);
+  mis_sized.depth().resize(mis_sized.depth().size() / 4);
+  msg::RgbdFrame wrong_encoding = frames[0];
+  wrong_encoding.color_encoding(static_cast<msg::ColorEncoding>(7));
+  msg::RgbdFrame out_of_order = frames[10];
+  msg::StereoFrame stereo_pair;
+  stereo_pair.width(mis_sized.width());
+  stereo_pair.height(mis_sized.height());
+
+  const auto run_start = SteadyClock::now();
+  std::vector<double> sensor_to_pose_ms;
+  for (std::size_t i = 0; i < kFrames; ++i) {
+    camera->publish(frames[i]);
+    ASSERT_TRUE(poses->waitFor([&](const auto& all) { return hasPose(all, i, 1); }, kPoseTimeout))
+        << "no pose for frame " << i;
+    if (i == 20) camera->publish(mis_sized);
+    if (i == 30) camera->publish(wrong_encoding);
+    if (i == 40) {
+      out_of_order.frame_number(1000);  // stamped as frame 10
+      camera->publish(out_of_order);
+    }
+    if (i == 45) {
+      ASSERT_TRUE(camera->stereo->write(&stereo_pair));
+    }
+  }
+  const double run_seconds = std::chrono::duration<double>(SteadyClock::now() - run_start).count();
+  std::size_t valid = 0;
+  for (const auto& pose : poses->samples()) {
+    valid += pose.pose_valid();
+    EXPECT_GT(pose.trace().received_ns(), 0);
+    EXPECT_GE(pose.trace().pose_published_ns(), pose.trace().received_ns());
+    if (pose.trace().published_by_sensor_ns() > 0)
+      sensor_to_pose_ms.push_back(
+          double(pose.trace().pose_published_ns() - pose.trace().published_by_sensor_ns()) * 1e-6);
+  }
+  EXPECT_EQ(poses->samples().size(), kFrames) << "the bad frames produced no pose";
+  EXPECT_GE(valid, kFrames - 5);
+  ASSERT_TRUE(latest_status([](const msg::Status& s) {
+    // The status that counts every good frame's result and every bad frame.
+    return queuePushed(s, "results") >= kFrames && rejectedCount(s, "size_mismatch") >= 1 &&
+           rejectedCount(s, "unknown_encoding") >= 1 && rejectedCount(s, "out_of_order_stamp") >= 1 &&
+           rejectedCount(s, "wrong_camera_kind") >= 1;
+  }));
+  const msg::Status after_run = status->samples().back();
+  EXPECT_GE(rejectedCount(after_run, "missing_calibration"), 1u);
+  EXPECT_GE(after_run.frames_tracked(), kFrames - 5);
+  EXPECT_GE(after_run.frames_received(), kFrames + 5);  // one or more before the calibration, 4 bad ones
+  EXPECT_GT(after_run.map_keyframes(), 0u);
+  EXPECT_GT(after_run.map_points(), 0u);
+
+  // The camera restarts: a new participant whose stamps start from the beginning again.
+  camera.reset();
+  camera = std::make_unique<Camera>();
+  ASSERT_TRUE(camera->waitForDaemon());
+  ASSERT_TRUE(camera->calibration->write(&calibration));  // the same calibration again: not a change
+  // Matching completes on the writer's side first; a best-effort frame sent before the daemon's reader
+  // knows the new writer is lost, so the first frame is repeated until it is tracked (repeats after that
+  // are duplicate stamps, rejected).
+  bool restarted = false;
+  for (int attempt = 0; attempt < 20 && !restarted; ++attempt) {
+    camera->publish(frames[0]);
+    restarted = poses->waitFor([&](const auto& all) { return hasPose(all, 0, 2); }, 250ms);
+  }
+  ASSERT_TRUE(restarted) << "no pose for the restarted camera's first frame";
+  constexpr std::size_t kReplayed = 10;
+  for (std::size_t i = 1; i < kReplayed; ++i) {
+    camera->publish(frames[i]);
+    ASSERT_TRUE(poses->waitFor([&](const auto& all) { return hasPose(all, i, 2); }, kPoseTimeout))
+        << "no pose for frame " << i << " after the camera restarted";
+  }
+  EXPECT_EQ(daemon->counters().stream_restarts, 1u);
+
+  // The same writer goes back in time without restarting (a camera whose clock was reset): after 30
+  // frames stamped behind (the daemon's threshold, a second at 30 Hz) its stream starts again.
+  for (std::size_t i = 50; i < kFrames; ++i) {
+    camera->publish(frames[i]);
+    ASSERT_TRUE(poses->waitFor([&](const auto& all) { return hasPose(all, i, 2); }, kPoseTimeout));
+  }
+  constexpr std::size_t kBehind = 40;
+  for (std::size_t i = 0; i <= kBehind; ++i) {
+    camera->publish(frames[i]);
+    std::this_thread::sleep_for(5ms);  // paced like a camera, so the receive queue drops none
+  }
+  EXPECT_TRUE(poses->waitFor([&](const auto& all) { return hasPose(all, kBehind, 2); }, kPoseTimeout))
+      << "the stream stayed wedged behind its last stamp";
+  EXPECT_EQ(daemon->counters().stream_restarts, 2u);
+
+  // A late subscriber receives the whole current map (keyed, transient-local).
+  const std::size_t results = poses->samples().size();  // the status that has counted all of them
+  ASSERT_TRUE(latest_status([&](const msg::Status& s) { return queuePushed(s, "results") >= results; }));
+  const msg::Status final_status = status->samples().back();
+  EXPECT_EQ(rejectedCount(final_status, "calibration_changed"), 0u);
+  EXPECT_GE(rejectedCount(final_status, "out_of_order_stamp"), 1u + 30u);
+  auto keyframes = std::make_unique<KeyframeCollector>(*observer, dds::topics::kKeyframes);
+  auto chunks = std::make_unique<ChunkCollector>(*observer, dds::topics::kMapPoints);
+  EXPECT_TRUE(
+      keyframes->waitFor([&](const auto& all) { return all.size() >= final_status.map_keyframes(); }, 5s));
+  EXPECT_TRUE(chunks->waitFor(
+      [&](const auto& all) {
+        std::size_t points = 0;
+        for (const auto& chunk : all)
+          points += chunk.points().size();
+        return points >= final_status.map_points();
+      },
+      5s));
+  EXPECT_GT(chunks->samples().size(), 10u);
+
+  const std::set<std::string> shared_memory = sharedMemoryMappedHere();
+  EXPECT_FALSE(shared_memory.empty()) << "the default transports include shared memory";
+  const auto stop_start = SteadyClock::now();
+  daemon->stop();
+  const double stop_seconds = std::chrono::duration<double>(SteadyClock::now() - stop_start).count();
+  EXPECT_LT(stop_seconds, 5.0);
+  daemon.reset();
+  camera.reset();
+  keyframes.reset();
+  chunks.reset();
+  poses.reset();
+  status.reset();
+  observer.reset();
+
+  std::vector<std::string> left_behind;
+  for (const auto& name : shared_memory)
+    for (const std::string& file : {name, name + "_el"})  // Fast DDS keeps a lock file next to each
+      if (std::filesystem::exists(std::filesystem::path("/dev/shm") / file)) left_behind.push_back(file);
+  EXPECT_TRUE(left_behind.empty()) << left_behind.size() << " shared-memory files left, e.g. "
+                                   << left_behind.front();
+
+  std::sort(sensor_to_pose_ms.begin(), sensor_to_pose_ms.end());
+  if (!sensor_to_pose_ms.empty())
+    std::printf(
+        "[ figures  ] %zu frames in %.1f s; frame published -> pose written median %.1f ms, max %.1f ms; "
+        "stop %.2f s\n",
+        kFrames, run_seconds, sensor_to_pose_ms[sensor_to_pose_ms.size() / 2], sensor_to_pose_ms.back(),
+        stop_seconds);
+}
+
+}  // namespace
+}  // namespace modslam

@@ -1,0 +1,339 @@
+// SLAM output messages: a pose carries its frame's latency trace on the host monotonic clock; a map update
+// between two versions holds exactly the keyframes and point chunks that changed on the wire (removals
+// included); status merges the daemon's and the pipeline's rejections; stage timings summarise a window.
+#include "services/dds/slam_messages.hpp"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "services/dds/common_messages.hpp"
+
+namespace modslam::dds {
+namespace {
+
+using namespace std::chrono_literals;
+using KeyframeEditor = PersistentTable<SampleId, Keyframe>::Editor;
+using PointEditor = PersistentTable<LandmarkId, MapPoint>::Editor;
+
+constexpr std::uint32_t kPerChunk = 1024;
+
+const CameraPoseConversion kIdentity = [](const SE3& pose) { return pose; };
+
+std::shared_ptr<const MapPoint> makePoint(std::uint64_t id, int observations) {
+  MapPoint point;
+  point.landmark.id = LandmarkId(id);
+  point.landmark.position_world = Eigen::Vector3d(double(id), 0.5 * double(id), 2.0);
+  for (int i = 0; i < observations; ++i)
+    point.observations.push_back(
+        C5LandmarkSample{LandmarkId(id), SampleId(std::uint64_t(i)), FeatureIndex(i)});
+  return std::make_shared<const MapPoint>(std::move(point));
+}
+
+std::shared_ptr<const Keyframe> makeKeyframe(std::uint64_t id, double x, int landmarks) {
+  Keyframe keyframe;
+  keyframe.sample.id = SampleId(id);
+  keyframe.sample.stamp = 100.0 + double(id);
+  keyframe.sample.T_world_camera = SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(x, 0, 0));
+  auto observed = std::make_shared<std::vector<LandmarkId>>(std::size_t(landmarks + 5));  // 5 without one
+  for (int i = 0; i < landmarks; ++i)
+    (*observed)[std::size_t(i)] = LandmarkId(std::uint64_t(i));
+  keyframe.landmarks = observed;
+  if (id > 0) keyframe.parent = SampleId(id - 1);
+  return std::make_shared<const Keyframe>(std::move(keyframe));
+}
+
+// Edits `base` the way the map store does: every changed entry is a new value object, the rest is shared.
+template <class Edit>
+Versioned<KeyframeMap> edited(const Versioned<KeyframeMap>& base, Edit&& edit) {
+  KeyframeMap next = base.value;
+  KeyframeEditor keyframes(next.keyframes);
+  PointEditor points(next.points);
+  edit(keyframes, points);
+  next.keyframes = std::move(keyframes).commit();
+  next.points = std::move(points).commit();
+  return {base.version + 1, std::move(next)};
+}
+
+// Version 1: keyframes 0..2, points 0..2499 (chunks 0, 1 and 2 of 1024).
+Versioned<KeyframeMap> initialMap() {
+  return edited(Versioned<KeyframeMap>{}, [](KeyframeEditor& keyframes, PointEditor& points) {
+    for (std::uint64_t id = 0; id < 3; ++id)
+      keyframes.set(SampleId(id), makeKeyframe(id, double(id), 10));
+    for (std::uint64_t id = 0; id < 2500; ++id)
+      points.set(LandmarkId(id), makePoint(id, 2));
+  });
+}
+
+std::vector<std::uint32_t> chunksOf(const MapUpdate& update) {
+  std::vector<std::uint32_t> chunks;
+  for (const auto& chunk : update.chunks)
+    chunks.push_back(chunk.chunk());
+  return chunks;
+}
+
+TEST(SlamMessages, PoseCarriesTheResultAndItsLatencyTrace) {
+  TrackingResult result;
+  result.sequence = 77;
+  result.stamp = 12.5;
+  result.state = TrackingState::kOk;
+  result.pose_valid = true;
+  result.T_world_camera = SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(1, 2, 3));
+  result.keyframe = true;
+  result.keyframe_id = SampleId(4);
+  result.reason = "few tracked points";
+  result.features = 950;
+  result.inliers = 300;
+  result.map_version = 9;
+  const SteadyClock::time_point received = SteadyClock::now();
+  result.trace.stamp(Stage::kReceived, received);
+  result.trace.stamp(Stage::kDequeued, received + 1ms);
+  result.trace.stamp(Stage::kFeaturesDone, received + 6ms);
+  result.trace.stamp(Stage::kLocalMapTracked, received + 15ms);
+  const InputStamps input{1'000'000'000, 1'000'400'000};
+
+  const msg::PoseEstimate m = encodePose(result, input, 1'020'000'000);
+  EXPECT_EQ(m.frame_number(), 77u);
+  EXPECT_DOUBLE_EQ(toSeconds(m.stamp()), 12.5);
+  EXPECT_EQ(m.state(), msg::TRACKING_OK);
+  EXPECT_TRUE(m.pose_valid());
+  EXPECT_DOUBLE_EQ(m.pose().pose().translation().y(), 2.0);
+  EXPECT_FALSE(m.pose().covariance_known());
+  EXPECT_TRUE(m.is_keyframe());
+  EXPECT_EQ(m.keyframe_id(), 4u);
+  EXPECT_EQ(m.reason(), "few tracked points");
+  EXPECT_EQ(m.features(), 950u);
+  EXPECT_EQ(m.inliers(), 300u);
+  EXPECT_EQ(m.map_version(), 9u);
+  EXPECT_EQ(m.trace().published_by_sensor_ns(), 1'000'000'000);
+  EXPECT_EQ(m.trace().received_ns(), 1'000'400'000);
+  EXPECT_EQ(m.trace().features_done_ns(), 1'000'400'000 + 6'000'000);
+  EXPECT_EQ(m.trace().pose_done_ns(), 1'000'400'000 + 15'000'000);
+  EXPECT_EQ(m.trace().pose_published_ns(), 1'020'000'000);
+}
+
+TEST(SlamMessages, LostFrameHasNoPoseAndUnreachedStagesAreZero) {
+  TrackingResult result;
+  result.state = TrackingState::kLost;
+  result.pose_valid = false;
+  result.T_world_camera = SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(9, 9, 9));
+  result.trace.stamp(Stage::kReceived);
+  result.trace.stamp(Stage::kFeaturesDone);
+  const msg::PoseEstimate m = encodePose(result, InputStamps{0, 5'000'000}, 6'000'000);
+  EXPECT_EQ(m.state(), msg::TRACKING_LOST);
+  EXPECT_FALSE(m.pose_valid());
+  EXPECT_EQ(m.pose().pose().translation().x(), 0.0);
+  EXPECT_EQ(m.pose().pose().rotation().w(), 1.0);
+  EXPECT_FALSE(m.is_keyframe());
+  EXPECT_EQ(m.trace().published_by_sensor_ns(), 0);
+  EXPECT_GE(m.trace().features_done_ns(), 5'000'000);
+  EXPECT_EQ(m.trace().pose_done_ns(), 0);
+}
+
+TEST(SlamMessages, TrackingStatesMapOneToOne) {
+  EXPECT_EQ(toMessage(TrackingState::kNotInitialised), msg::TRACKING_NOT_INITIALISED);
+  EXPECT_EQ(toMessage(TrackingState::kOk), msg::TRACKING_OK);
+  EXPECT_EQ(toMessage(TrackingState::kLost), msg::TRACKING_LOST);
+  EXPECT_EQ(toMessage(TrackingState::kRelocalised), msg::TRACKING_RELOCALISED);
+}
+
+TEST(SlamMessages, KeyframeCountsLandmarksAndConvertsThePose) {
+  const auto keyframe = makeKeyframe(3, 1.5, 12);
+  const CameraPoseConversion shifted = [](const SE3& pose) {
+    return pose * SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, 1));
+  };
+  const msg::Keyframe m = encodeKeyframe(*keyframe, 21, shifted);
+  EXPECT_EQ(m.id(), 3u);
+  EXPECT_DOUBLE_EQ(toSeconds(m.stamp()), 103.0);
+  EXPECT_DOUBLE_EQ(m.pose().translation().x(), 1.5);
+  EXPECT_DOUBLE_EQ(m.pose().translation().z(), 1.0);
+  EXPECT_EQ(m.landmarks(), 12u);
+  EXPECT_EQ(m.parent(), 2u);
+  EXPECT_EQ(m.map_version(), 21u);
+  EXPECT_EQ(encodeKeyframe(*makeKeyframe(0, 0, 1), 1, kIdentity).parent(), 0u);
+}
+
+TEST(SlamMessages, ChunkHoldsThePointsOfItsIdRange) {
+  const Versioned<KeyframeMap> map = initialMap();
+  EXPECT_EQ(chunkOf(LandmarkId(1023), kPerChunk), 0u);
+  EXPECT_EQ(chunkOf(LandmarkId(1024), kPerChunk), 1u);
+  const msg::MapPointChunk last = encodeMapPointChunk(map.value, 2, kPerChunk, map.version);
+  EXPECT_EQ(last.chunk(), 2u);
+  EXPECT_EQ(last.points_per_chunk(), kPerChunk);
+  ASSERT_EQ(last.points().size(), 2500u - 2048u);
+  EXPECT_EQ(last.points().front().id(), 2048u);
+  EXPECT_EQ(last.points().back().id(), 2499u);
+  EXPECT_DOUBLE_EQ(last.points().back().position().y(), 0.5 * 2499);
+  EXPECT_EQ(last.points().back().observations(), 2u);
+  EXPECT_TRUE(encodeMapPointChunk(map.value, 3, kPerChunk, map.version).points().empty());
+}
+
+TEST(SlamMessages, FirstUpdateHoldsTheWholeMap) {
+  const Versioned<KeyframeMap> map = initialMap();
+  const MapUpdate update = mapUpdate(KeyframeMap{}, map, kPerChunk, kIdentity);
+  EXPECT_EQ(update.keyframes.size(), 3u);
+  EXPECT_EQ(chunksOf(update), (std::vector<std::uint32_t>{0, 1, 2}));
+  std::size_t points = 0;
+  for (const auto& chunk : update.chunks) {
+    EXPECT_EQ(chunk.map_version(), map.version);
+    points += chunk.points().size();
+  }
+  EXPECT_EQ(points, 2500u);
+  EXPECT_TRUE(update.removed_keyframes.empty());
+  EXPECT_TRUE(update.emptied_chunks.empty());
+  EXPECT_FALSE(update.trajectory) << "inserting keyframes is not an optimisation";
+  EXPECT_TRUE(mapUpdate(map.value, map, kPerChunk, kIdentity).empty());
+}
+
+TEST(SlamMessages, OnlyChangedChunksArePublished) {
+  const Versioned<KeyframeMap> v1 = initialMap();
+  // A new observation of point 1500 (chunk 1) and a new point 2600 (chunk 2).
+  const Versioned<KeyframeMap> v2 = edited(v1, [](KeyframeEditor&, PointEditor& points) {
+    points.set(LandmarkId(1500), makePoint(1500, 3));
+    points.set(LandmarkId(2600), makePoint(2600, 1));
+  });
+  const MapUpdate update = mapUpdate(v1.value, v2, kPerChunk, kIdentity);
+  EXPECT_TRUE(update.keyframes.empty());
+  ASSERT_EQ(chunksOf(update), (std::vector<std::uint32_t>{1, 2}));
+  EXPECT_EQ(update.chunks[0].points().size(), 1024u);
+  EXPECT_EQ(update.chunks[0].points()[1500 - 1024].observations(), 3u);
+  EXPECT_EQ(update.chunks[1].points().size(), 2500u - 2048u + 1u);
+  EXPECT_EQ(update.chunks[1].map_version(), v2.version);
+}
+
+TEST(SlamMessages, ACopiedButIdenticalPointOrKeyframePublishesNothing) {
+  const Versioned<KeyframeMap> v1 = initialMap();
+  // New value objects with the same content (the store copies on edits the message does not show).
+  const Versioned<KeyframeMap> v2 = edited(v1, [](KeyframeEditor& keyframes, PointEditor& points) {
+    points.set(LandmarkId(10), makePoint(10, 2));
+    Keyframe copy = *keyframes.get(SampleId(1));
+    copy.covisible.push_back({SampleId(2), 40});
+    keyframes.set(SampleId(1), std::make_shared<const Keyframe>(std::move(copy)));
+  });
+  EXPECT_TRUE(mapUpdate(v1.value, v2, kPerChunk, kIdentity).empty());
+}
+
+TEST(SlamMessages, RemovedPointsVanishFromTheirChunkAndEmptiedChunksAreDisposed) {
+  const Versioned<KeyframeMap> v1 = initialMap();
+  const Versioned<KeyframeMap> v2 = edited(v1, [](KeyframeEditor&, PointEditor& points) {
+    points.erase(LandmarkId(5));                    // chunk 0 keeps 1023 points
+    for (std::uint64_t id = 2048; id < 2500; ++id)  // chunk 2 loses every point
+      points.erase(LandmarkId(id));
+  });
+  const MapUpdate update = mapUpdate(v1.value, v2, kPerChunk, kIdentity);
+  ASSERT_EQ(chunksOf(update), (std::vector<std::uint32_t>{0}));
+  EXPECT_EQ(update.chunks[0].points().size(), 1023u);
+  for (const auto& point : update.chunks[0].points())
+    EXPECT_NE(point.id(), 5u);
+  EXPECT_EQ(update.emptied_chunks, (std::vector<std::uint32_t>{2}));
+}
+
+TEST(SlamMessages, RemovedKeyframesAreListedAndMovedOnesBringTheTrajectory) {
+  const Versioned<KeyframeMap> v1 = initialMap();
+  const Versioned<KeyframeMap> v2 = edited(v1, [](KeyframeEditor& keyframes, PointEditor&) {
+    keyframes.erase(SampleId(2));
+    keyframes.set(SampleId(1), makeKeyframe(1, 1.25, 10));  // moved by an optimisation
+    keyframes.set(SampleId(3), makeKeyframe(3, 3.0, 10));   // inserted
+  });
+  const MapUpdate update = mapUpdate(v1.value, v2, kPerChunk, kIdentity);
+  ASSERT_EQ(update.keyframes.size(), 2u);
+  EXPECT_EQ(update.keyframes[0].id(), 1u);
+  EXPECT_DOUBLE_EQ(update.keyframes[0].pose().translation().x(), 1.25);
+  EXPECT_EQ(update.keyframes[1].id(), 3u);
+  EXPECT_EQ(update.removed_keyframes, (std::vector<std::uint64_t>{2}));
+  ASSERT_TRUE(update.trajectory);
+  EXPECT_EQ(update.trajectory->map_version(), v2.version);
+  ASSERT_EQ(update.trajectory->keyframes().size(), 3u);
+  EXPECT_EQ(update.trajectory->keyframes()[1].id(), 1u);
+  EXPECT_DOUBLE_EQ(update.trajectory->keyframes()[1].pose().translation().x(), 1.25);
+  EXPECT_TRUE(chunksOf(update).empty());
+}
+
+TEST(SlamMessages, StatusMergesRejectionsAndReportsQueues) {
+  DaemonHealth health;
+  health.uptime_s = 12;
+  health.state = TrackingState::kOk;
+  health.last_reason = "size_mismatch: frame 3";
+  health.input_fps = 29.5;
+  health.frames_received = 100;
+  health.receive_queue = QueueCounters{100, 100, 0, 0, 1, 4};
+  health.rejected = {{"size_mismatch", 2}, {"invalid_stamp", 1}};
+  health.calibrated = true;
+  health.map_version = 8;
+  health.map_keyframes = 5;
+  health.map_points = 4000;
+  PipelineCounters pipeline;
+  pipeline.input = QueueCounters{90, 89, 3, 1, 4, 4};
+  pipeline.rejected = {{"invalid_stamp", 2}, {"out_of_order_stamp", 4}};
+  pipeline.tracked = 85;
+  pipeline.lost = 4;
+  pipeline.keyframes_inserted = 5;
+
+  const msg::Status m = encodeStatus(health, pipeline, 1700000000.25);
+  EXPECT_DOUBLE_EQ(toSeconds(m.stamp()), 1700000000.25);
+  EXPECT_EQ(m.state(), msg::TRACKING_OK);
+  EXPECT_EQ(m.last_reason(), "size_mismatch: frame 3");
+  EXPECT_EQ(m.frames_received(), 100u);
+  EXPECT_EQ(m.frames_tracked(), 85u);
+  EXPECT_EQ(m.frames_lost(), 4u);
+  EXPECT_EQ(m.keyframes_inserted(), 5u);
+  std::map<std::string, std::uint64_t> rejected;
+  for (const auto& entry : m.rejected())
+    rejected[entry.name()] = entry.count();
+  EXPECT_EQ(rejected, (std::map<std::string, std::uint64_t>{
+                          {"size_mismatch", 2}, {"invalid_stamp", 3}, {"out_of_order_stamp", 4}}));
+  ASSERT_EQ(m.queues().size(), 4u);
+  EXPECT_EQ(m.queues()[0].name(), "receive");
+  EXPECT_EQ(m.queues()[0].pushed(), 100u);
+  EXPECT_EQ(m.queues()[1].name(), "input");
+  EXPECT_EQ(m.queues()[1].pushed(), 90u);
+  EXPECT_EQ(m.queues()[1].dropped(), 3u);
+  EXPECT_EQ(m.queues()[1].high_water(), 4u);
+  EXPECT_EQ(m.queues()[1].capacity(), 4u);
+  EXPECT_EQ(m.queues()[3].name(), "keyframes");
+  EXPECT_TRUE(m.calibrated());
+  EXPECT_EQ(m.map_points(), 4000u);
+
+  const msg::Status uncalibrated = encodeStatus(DaemonHealth{}, std::nullopt, 0);
+  ASSERT_EQ(uncalibrated.queues().size(), 1u);
+  EXPECT_EQ(uncalibrated.queues()[0].name(), "receive");
+  EXPECT_FALSE(uncalibrated.calibrated());
+  EXPECT_EQ(uncalibrated.frames_tracked(), 0u);
+}
+
+TEST(SlamMessages, StageTimingsSummariseTheLatestFrames) {
+  StageTimingWindow window(10);
+  for (int frame = 0; frame < 15; ++frame) {
+    TrackingResult result;
+    const SteadyClock::time_point received = SteadyClock::now();
+    result.trace.stamp(Stage::kReceived, received);
+    result.trace.stamp(Stage::kDequeued, received + 1ms);
+    // Features take `frame` ms: the window keeps frames 5..14.
+    result.trace.stamp(Stage::kFeaturesDone, received + 1ms + std::chrono::milliseconds(frame));
+    result.trace.stamp(Stage::kPosePublished, received + 30ms);
+    msg::LatencyTrace trace;
+    trace.published_by_sensor_ns(1'000'000);
+    trace.received_ns(3'000'000);  // 2 ms in transport
+    trace.pose_published_ns(frame % 2 ? 0 : 40'000'000);
+    window.add(result, trace);
+  }
+  const msg::StageTimings m = window.summary(toTimeMessage(5.0));
+  EXPECT_EQ(m.window_frames(), 10u);
+  std::map<std::string, msg::StageStatistics> stages;
+  for (const auto& stage : m.stages())
+    stages[stage.stage()] = stage;
+  ASSERT_TRUE(stages.count("features"));
+  EXPECT_EQ(stages["features"].count(), 10u);
+  EXPECT_NEAR(stages["features"].p50_ms(), 9.5, 1e-6);
+  EXPECT_NEAR(stages["features"].max_ms(), 14.0, 1e-6);
+  EXPECT_NEAR(stages["dequeued"].mean_ms(), 1.0, 1e-6);
+  EXPECT_NEAR(stages["tracking"].p99_ms(), 29.0, 1e-6);
+  EXPECT_NEAR(stages["end_to_end"].p50_ms(), 30.0, 1e-6);
+  EXPECT_NEAR(stages["transport"].p50_ms(), 2.0, 1e-9);
+  EXPECT_EQ(stages["sensor_to_pose"].count(), 5u);
+  EXPECT_NEAR(stages["sensor_to_pose"].p50_ms(), 39.0, 1e-9);
+  EXPECT_FALSE(stages.count("local_map")) << "a stage no frame reached is left out";
+}
+
+}  // namespace
+}  // namespace modslam::dds
