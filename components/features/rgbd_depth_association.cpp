@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -31,10 +32,21 @@ RgbdDepthAssociation::Options readOptions(Parameters& p) {
   return o;
 }
 
-// Fills depth and right_u of every feature from a depth image whose pixels are `Pixel` (times `to_metres`).
+// Depth in metres at the pixel nearest to `pixel` of an image of `Pixel`s; NaN outside the image.
 template <class Pixel>
-void associate(const cv::Mat& depth_image, float to_metres, const RgbdDepthAssociation::Options& options,
-               float bf, FeatureSet& features) {
+float nearestDepth(const cv::Mat& image, const Eigen::Vector2f& pixel, float to_metres) {
+  // (0,0) is the centre of the top-left pixel, so the nearest pixel is floor(x + 0.5).
+  const int u = static_cast<int>(std::floor(pixel.x() + 0.5f));
+  const int v = static_cast<int>(std::floor(pixel.y() + 0.5f));
+  if (u < 0 || v < 0 || u >= image.cols || v >= image.rows) return std::numeric_limits<float>::quiet_NaN();
+  return static_cast<float>(image.ptr<Pixel>(v)[u]) * to_metres;
+}
+
+// Fills depth and right_u of every feature from `depth_at(keypoint)`: metres along the colour camera's
+// optical axis, anything outside [min_depth, max_depth] (0, NaN) meaning no usable measurement.
+template <class DepthAt>
+void associate(const DepthAt& depth_at, const RgbdDepthAssociation::Options& options, float bf,
+               FeatureSet& features) {
   const float min_depth = static_cast<float>(options.min_depth);
   const float max_depth = static_cast<float>(options.max_depth);
   const std::size_t n = features.size();
@@ -42,15 +54,36 @@ void associate(const cv::Mat& depth_image, float to_metres, const RgbdDepthAssoc
   features.right_u.assign(n, -1.0f);
   for (std::size_t i = 0; i < n; ++i) {
     const Keypoint& kp = features.keypoints[i];
-    // (0,0) is the centre of the top-left pixel, so the nearest pixel is floor(x + 0.5).
-    const int u = static_cast<int>(std::floor(kp.raw.x() + 0.5f));
-    const int v = static_cast<int>(std::floor(kp.raw.y() + 0.5f));
-    if (u < 0 || v < 0 || u >= depth_image.cols || v >= depth_image.rows) continue;
-    const float d = static_cast<float>(depth_image.ptr<Pixel>(v)[u]) * to_metres;
+    const float d = depth_at(kp);
     // Written so that NaN fails the test: a 16-bit 0 (no return) gives 0 and is rejected by min_depth.
     if (!(d >= min_depth && d <= max_depth)) continue;
     features.depth[i] = d;
     features.right_u[i] = kp.undistorted.x() - bf / d;
+  }
+}
+
+void checkDepthCamera(const cv::Mat& depth, const PinholeCamera& dc) {
+  if (depth.cols != dc.width() || depth.rows != dc.height())
+    throw std::invalid_argument("rgbd depth association: depth image is " + std::to_string(depth.cols) + "x" +
+                                std::to_string(depth.rows) + " but the depth camera is " +
+                                std::to_string(dc.width()) + "x" + std::to_string(dc.height()));
+  if (depth.type() != CV_16UC1 && depth.type() != CV_32FC1)
+    throw std::invalid_argument("rgbd depth association: depth image must be CV_16UC1 or CV_32FC1");
+}
+
+// Calls f(Pixel{}, to_metres) with the depth image's pixel type.
+template <class F>
+void withPixelType(const cv::Mat& depth, double depth_scale, const F& f) {
+  if (depth.type() == CV_16UC1) {
+    if (!(depth_scale > 0))
+      throw std::invalid_argument("rgbd depth association: camera depth_scale must be positive");
+    f(std::uint16_t{}, static_cast<float>(1.0 / depth_scale));
+  } else if (depth.type() == CV_32FC1) {
+    f(float{}, 1.0f);
+  } else {
+    throw std::invalid_argument(
+        "rgbd depth association: depth image must be CV_16UC1 or CV_32FC1, not type " +
+        std::to_string(depth.type()));
   }
 }
 
@@ -75,19 +108,37 @@ FeatureSet RgbdDepthAssociation::extract(const RgbdDepthInput& input) {
 
   FeatureSet result = *input.features;
   const float bf = static_cast<float>(input.camera->bf());
-  if (input.camera->unregistered_depth) {
-    associate<float>(registerDepth(input.depth, *input.camera), 1.0f, options_, bf, result);
-  } else if (input.depth.type() == CV_16UC1) {
-    if (!(input.camera->depth_scale > 0))
-      throw std::invalid_argument("rgbd depth association: camera depth_scale must be positive");
-    associate<std::uint16_t>(input.depth, static_cast<float>(1.0 / input.camera->depth_scale), options_, bf,
-                             result);
-  } else if (input.depth.type() == CV_32FC1) {
-    associate<float>(input.depth, 1.0f, options_, bf, result);
+  const auto& sensor = input.camera->unregistered_depth;
+  if (!sensor) {
+    withPixelType(input.depth, input.camera->depth_scale, [&](auto pixel, float to_metres) {
+      using Pixel = decltype(pixel);
+      associate([&](const Keypoint& kp) { return nearestDepth<Pixel>(input.depth, kp.raw, to_metres); },
+                options_, bf, result);
+    });
+  } else if (sensor->T_color_depth.translation().norm() < 1e-9) {
+    // The depth camera shares the colour camera's centre: a colour ray meets the same depth pixel whatever
+    // the depth, so each keypoint maps straight to its depth pixel and no image warp is needed.
+    checkDepthCamera(input.depth, sensor->camera);
+    const Eigen::Matrix3d R_depth_color = sensor->T_color_depth.rotation().conjugate().toRotationMatrix();
+    const PinholeCamera& dc = sensor->camera;
+    withPixelType(input.depth, input.camera->depth_scale, [&](auto pixel, float to_metres) {
+      using Pixel = decltype(pixel);
+      associate(
+          [&](const Keypoint& kp) {
+            const Eigen::Vector3d ray_depth =
+                R_depth_color * camera.unproject(kp.undistorted.cast<double>(), 1.0);
+            const auto ideal = dc.project(ray_depth);
+            if (!ideal) return std::numeric_limits<float>::quiet_NaN();
+            const Eigen::Vector2d raw = dc.distortion().isZero() ? *ideal : dc.distort(*ideal);
+            // Depth along the depth camera's axis -> along the colour camera's (the ray has colour z = 1).
+            return nearestDepth<Pixel>(input.depth, raw.cast<float>(), to_metres) / float(ray_depth.z());
+          },
+          options_, bf, result);
+    });
   } else {
-    throw std::invalid_argument(
-        "rgbd depth association: depth image must be CV_16UC1 or CV_32FC1, not type " +
-        std::to_string(input.depth.type()));
+    const cv::Mat& registered = registerDepth(input.depth, *input.camera);
+    associate([&](const Keypoint& kp) { return nearestDepth<float>(registered, kp.raw, 1.0f); }, options_, bf,
+              result);
   }
   return result;
 }
@@ -95,12 +146,7 @@ FeatureSet RgbdDepthAssociation::extract(const RgbdDepthInput& input) {
 const cv::Mat& RgbdDepthAssociation::registerDepth(const cv::Mat& depth, const RgbdCamera& rgbd) {
   const DepthSensor& sensor = *rgbd.unregistered_depth;
   const PinholeCamera& dc = sensor.camera;
-  if (depth.cols != dc.width() || depth.rows != dc.height())
-    throw std::invalid_argument("rgbd depth association: depth image is " + std::to_string(depth.cols) + "x" +
-                                std::to_string(depth.rows) + " but the depth camera is " +
-                                std::to_string(dc.width()) + "x" + std::to_string(dc.height()));
-  if (depth.type() != CV_16UC1 && depth.type() != CV_32FC1)
-    throw std::invalid_argument("rgbd depth association: depth image must be CV_16UC1 or CV_32FC1");
+  checkDepthCamera(depth, dc);
   const bool same_camera = rays_camera_.width() == dc.width() && rays_camera_.height() == dc.height() &&
                            rays_camera_.fx() == dc.fx() && rays_camera_.fy() == dc.fy() &&
                            rays_camera_.cx() == dc.cx() && rays_camera_.cy() == dc.cy();

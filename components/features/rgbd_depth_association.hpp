@@ -11,9 +11,10 @@
 //
 // The depth is read at the keypoint's raw pixel (rounded to the nearest one) because the depth image is
 // registered to the image as captured; right_u uses the undistorted u because it feeds pinhole geometry.
-// A camera with `unregistered_depth` has its depth image registered into the colour image first: every
-// depth pixel is moved into the colour camera and splatted to its nearest raw colour pixel, the nearest
-// surface winning (about 1 ms at 640x480).
+// A camera with `unregistered_depth` reads depth through the depth camera. When that camera shares the
+// colour camera's centre (only rotation and intrinsics differ), each keypoint's ray maps straight to one
+// depth pixel. Otherwise the depth image is registered into the colour image first: every depth pixel is
+// moved into the colour camera and splatted to its nearest raw colour pixel, the nearest surface winning.
 #pragma once
 
 #include "components/features/feature_inputs.hpp"

@@ -177,6 +177,32 @@ TEST(RgbdDepthAssociation, RegistersAnUnregisteredDepthCameraIntoTheColourImage)
   EXPECT_EQ(association.extract({&features, depth, &camera}).depth, result.depth);
 }
 
+// A depth camera at the colour camera's centre (7-Scenes' case), rotated and with its own focal length: each
+// keypoint maps straight to a depth pixel; the depth must still be the plane's along the colour ray.
+TEST(RgbdDepthAssociation, MapsKeypointsIntoADepthCameraSharingTheColourCentre) {
+  RgbdCamera camera = makeCamera();
+  const Eigen::Quaterniond q(Eigen::AngleAxisd(0.03, Eigen::Vector3d::UnitY()));
+  camera.unregistered_depth =
+      DepthSensor{PinholeCamera(640, 480, 585, 585, 320, 240), SE3(q, Eigen::Vector3d::Zero())};
+  cv::Mat depth(480, 640, CV_16UC1);
+  for (int v = 0; v < depth.rows; ++v)
+    for (int u = 0; u < depth.cols; ++u) {
+      const Eigen::Vector3d ray_colour = q * Eigen::Vector3d((u - 320) / 585.0, (v - 240) / 585.0, 1.0);
+      const double s_ray = 1.5 / (ray_colour.z() - 0.3 * ray_colour.x());  // plane z = 1.5 + 0.3 x
+      depth.at<std::uint16_t>(v, u) = static_cast<std::uint16_t>(std::lround(s_ray * 1000.0));
+    }
+  camera.depth_scale = 1000.0;
+  const std::vector<Eigen::Vector2f> raw = {{320, 240}, {150, 100}, {500, 400}, {420, 60}, {3, 240}};
+  const FeatureSet features = makeFeatures(camera.camera, raw);
+  const FeatureSet result =
+      RgbdDepthAssociation(RgbdDepthAssociation::Options{}).extract({&features, depth, &camera});
+  for (std::size_t i = 0; i + 1 < raw.size(); ++i) {
+    const double qx = (features.keypoints[i].undistorted.x() - 319.5) / 525.0;
+    EXPECT_NEAR(result.depth[i], 1.5 / (1.0 - 0.3 * qx), 0.01) << "feature at " << raw[i].transpose();
+  }
+  EXPECT_EQ(result.depth.back(), -1.0f);  // outside the narrower depth view
+}
+
 TEST(RgbdDepthAssociation, ParametersRejectBadValuesNamingTheKey) {
   for (const auto& [yaml, key] :
        std::vector<std::pair<std::string, std::string>>{{"{min_depth: 0}", "min_depth"},
