@@ -71,9 +71,11 @@ Qos withKind(Qos qos, TopicKind kind) {
 
 fdds::DataWriterQos writerQos(TopicKind kind) {
   fdds::DataWriterQos qos = fdds::DATAWRITER_QOS_DEFAULT;
-  // Large samples are fragmented and sent from Fast DDS's own thread, so a writer never blocks its caller
-  // on the network.
-  qos.publish_mode().kind = fdds::ASYNCHRONOUS_PUBLISH_MODE;
+  // Camera frames go out on the writer's own thread: a hand-over to Fast DDS's sender thread costs a
+  // millisecond of latency per 1.5 MB frame. Everything else is sent from Fast DDS's thread, so the SLAM
+  // threads that publish never wait on the network.
+  qos.publish_mode().kind =
+      kind == TopicKind::kSensorStream ? fdds::SYNCHRONOUS_PUBLISH_MODE : fdds::ASYNCHRONOUS_PUBLISH_MODE;
   return withKind(qos, kind);
 }
 
