@@ -3,6 +3,9 @@
 #include "components/features/orb_extractor.hpp"
 #include "components/features/rgbd_depth_association.hpp"
 #include "components/features/stereo_depth_association.hpp"
+#include "components/mapping/epipolar_matcher.hpp"
+#include "components/mapping/landmark_triangulator.hpp"
+#include "components/mapping/local_bundle_adjuster.hpp"
 #include "components/storage/keyframe_map_store.hpp"
 #include "components/tracking/depth_landmark_creator.hpp"
 #include "components/tracking/keyframe_decider.hpp"
@@ -23,8 +26,12 @@ void registerBuiltinComponents(ComponentRegistry& registry) {
   PoseOptimizer::registerWith(registry);
   PnpRelocalizer::registerWith(registry);
   DepthLandmarkCreator::registerWith(registry);
+  LandmarkTriangulator::registerWith(registry);
   // C
   ProjectionMatcher::registerWith(registry);
+  EpipolarMatcher::registerWith(registry);
+  // OE
+  LocalBundleAdjuster::registerWith(registry);
   // DM
   KeyframeDecider::registerWith(registry);
   // DS

@@ -8,6 +8,7 @@
 #include <Eigen/Cholesky>
 #include <ceres/ceres.h>
 
+#include "components/optimisation/left_se3_manifold.hpp"
 #include "core/composition/component_registry.hpp"
 
 namespace modslam {
@@ -18,8 +19,8 @@ namespace {
 // residual stays finite and continuous when a bad initial pose puts an outlier behind the camera; such a
 // match is always classified as an outlier.
 constexpr double kMinDepth = 1e-3;
-constexpr int kPoseAmbientSize = 7;  // [qx qy qz qw tx ty tz] of T_camera_world
-constexpr int kPoseTangentSize = 6;  // xi = [rho, phi], applied on the left: T_camera_world <- exp(xi) * T
+constexpr int kPoseAmbientSize = LeftSe3Manifold::kAmbientSize;
+constexpr int kPoseTangentSize = LeftSe3Manifold::kTangentSize;
 
 struct Intrinsics {
   double fx = 1, fy = 1, cx = 0, cy = 0, bf = 0;
@@ -70,56 +71,6 @@ double chiSquare(const Measurement& m, const Intrinsics& k, const Eigen::Quatern
   *in_front = reprojectionResidual(m, k, q, t, r, nullptr);
   return r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
 }
-
-// T_camera_world as 7 numbers with the 6-dof left perturbation of core/geometry/se3.hpp as its tangent space.
-// The cost functions below already write d(residual)/d(xi) into the first six columns of their "ambient"
-// Jacobian (an analytic Jacobian, much cheaper than autodiff through a quaternion), so the plus-Jacobian
-// Ceres chains it with is [I6; 0] rather than the derivative of the quaternion coordinates.
-class LeftSe3Manifold final : public ceres::Manifold {
- public:
-  int AmbientSize() const override { return kPoseAmbientSize; }
-  int TangentSize() const override { return kPoseTangentSize; }
-
-  bool Plus(const double* x, const double* delta, double* x_plus_delta) const override {
-    const SE3 updated = SE3::exp(Eigen::Map<const Vector6d>(delta)) * fromArray(x);
-    toArray(updated, x_plus_delta);
-    return true;
-  }
-  bool PlusJacobian(const double*, double* jacobian) const override {
-    Eigen::Map<Eigen::Matrix<double, kPoseAmbientSize, kPoseTangentSize, Eigen::RowMajor>> j(jacobian);
-    j.setZero();
-    j.topRows<kPoseTangentSize>().setIdentity();
-    return true;
-  }
-  bool RightMultiplyByPlusJacobian(const double*, const int num_rows, const double* ambient_matrix,
-                                   double* tangent_matrix) const override {
-    for (int row = 0; row < num_rows; ++row)
-      std::copy_n(ambient_matrix + row * kPoseAmbientSize, kPoseTangentSize,
-                  tangent_matrix + row * kPoseTangentSize);
-    return true;
-  }
-  bool Minus(const double* y, const double* x, double* y_minus_x) const override {
-    Eigen::Map<Vector6d> out(y_minus_x);
-    out = (fromArray(y) * fromArray(x).inverse()).log();
-    return true;
-  }
-  bool MinusJacobian(const double*, double* jacobian) const override {
-    Eigen::Map<Eigen::Matrix<double, kPoseTangentSize, kPoseAmbientSize, Eigen::RowMajor>> j(jacobian);
-    j.setZero();
-    j.leftCols<kPoseTangentSize>().setIdentity();
-    return true;
-  }
-
-  static SE3 fromArray(const double* x) {
-    return SE3(Eigen::Quaterniond(x[3], x[0], x[1], x[2]), Eigen::Vector3d(x[4], x[5], x[6]));
-  }
-  static void toArray(const SE3& pose, double* x) {
-    const auto& q = pose.rotation();
-    const auto& t = pose.translation();
-    x[0] = q.x(), x[1] = q.y(), x[2] = q.z(), x[3] = q.w();
-    x[4] = t.x(), x[5] = t.y(), x[6] = t.z();
-  }
-};
 
 using ConfigKeyPath = std::function<std::string(const std::string&)>;
 
