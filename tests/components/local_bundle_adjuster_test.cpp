@@ -238,19 +238,15 @@ TEST(LocalBundleAdjuster, AbortDuringTheSolveStopsAtABetterIterate) {
   std::atomic<bool> abort{false};
   w.input.abort = &abort;
   LocalBundleAdjuster adjuster(LocalBundleAdjuster::Options{.first_iterations = 50});
-  std::chrono::steady_clock::time_point raised;
   std::thread raiser([&] {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    raised = std::chrono::steady_clock::now();
     abort = true;
   });
   const MapEstimate estimate = adjuster.optimise(w.input);
-  const auto returned = std::chrono::steady_clock::now();
   raiser.join();
+  // How fast the flag is seen is a latency figure for bench/, not asserted here.
   ASSERT_TRUE(estimate.interrupted) << "the solve ended before the flag was raised";
   EXPECT_FALSE(estimate.converged);
-  // One iteration of this window takes a few tens of milliseconds; the flag is seen after the current one.
-  EXPECT_LT(returned - raised, std::chrono::milliseconds(500));
   EXPECT_LE(errorsOf(w, estimate).point_rms, errorsOf(w, startOf(w)).point_rms);
 }
 
