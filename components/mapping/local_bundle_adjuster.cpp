@@ -10,54 +10,24 @@
 #include <ceres/ceres.h>
 
 #include "components/optimisation/left_se3_manifold.hpp"
+#include "components/optimisation/stereo_reprojection.hpp"
 #include "core/composition/component_registry.hpp"
 
 namespace modslam {
 
 namespace {
 
-// Depth below which a point counts as behind the camera. The projection uses at least this depth so that the
-// residual stays finite and continuous while an iterate passes a point behind a camera; such an observation
-// is always an outlier.
-constexpr double kMinDepth = 1e-3;
 constexpr int kPoseAmbientSize = LeftSe3Manifold::kAmbientSize;
 constexpr int kPoseTangentSize = LeftSe3Manifold::kTangentSize;
 constexpr int kPointSize = 3;
 
-struct Intrinsics {
-  double fx = 1, fy = 1, cx = 0, cy = 0, bf = 0;
-};
+using Intrinsics = ReprojectionIntrinsics;
 
-struct Measurement {
-  Eigen::Vector3d observed;  // u, v and (stereo only) u_r of the undistorted keypoint
-  double sqrt_information = 1;
-  bool stereo = false;
+struct Measurement : ReprojectionObservation {
   std::size_t keyframe = 0;  // indices into the input's keyframes and landmarks
   std::size_t landmark = 0;
   ceres::ResidualBlockId block = nullptr;  // null once dropped from the problem
 };
-
-// Whitened reprojection residual (observed - predicted) of a camera-frame point p. Writes 2 or 3 residuals
-// and, when asked, the rows d(predicted)/dp (scaled by -sqrt_information, i.e. d(residual)/dp). Returns
-// whether the point is in front of the camera.
-bool reprojectionResidual(const Measurement& m, const Intrinsics& k, const Eigen::Vector3d& p,
-                          double* residual, Eigen::Matrix3d* d_residual_d_p) {
-  const bool in_front = p.z() > kMinDepth;
-  const double inv_z = 1.0 / (in_front ? p.z() : kMinDepth);
-  const double u = k.fx * p.x() * inv_z + k.cx;
-  const double v = k.fy * p.y() * inv_z + k.cy;
-  const double s = m.sqrt_information;
-  residual[0] = s * (m.observed.x() - u);
-  residual[1] = s * (m.observed.y() - v);
-  if (m.stereo) residual[2] = s * (m.observed.z() - (u - k.bf * inv_z));
-  if (!d_residual_d_p) return in_front;
-  // The depth entries vanish where the depth is clamped, matching the constant predicted value there.
-  const double inv_z2 = in_front ? inv_z * inv_z : 0.0;
-  d_residual_d_p->row(0) << -s * k.fx * inv_z, 0, s * k.fx * p.x() * inv_z2;
-  d_residual_d_p->row(1) << 0, -s * k.fy * inv_z, s * k.fy * p.y() * inv_z2;
-  d_residual_d_p->row(2) << -s * k.fx * inv_z, 0, -s * (k.bf - k.fx * p.x()) * inv_z2;
-  return in_front;
-}
 
 Eigen::Vector3d toCamera(const double* pose, const double* point) {
   const Eigen::Quaterniond q(pose[3], pose[0], pose[1], pose[2]);

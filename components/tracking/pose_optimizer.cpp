@@ -9,28 +9,20 @@
 #include <ceres/ceres.h>
 
 #include "components/optimisation/left_se3_manifold.hpp"
+#include "components/optimisation/stereo_reprojection.hpp"
 #include "core/composition/component_registry.hpp"
 
 namespace modslam {
 
 namespace {
 
-// Depth below which a point counts as behind the camera. The projection uses at least this depth so that the
-// residual stays finite and continuous when a bad initial pose puts an outlier behind the camera; such a
-// match is always classified as an outlier.
-constexpr double kMinDepth = 1e-3;
 constexpr int kPoseAmbientSize = LeftSe3Manifold::kAmbientSize;
 constexpr int kPoseTangentSize = LeftSe3Manifold::kTangentSize;
 
-struct Intrinsics {
-  double fx = 1, fy = 1, cx = 0, cy = 0, bf = 0;
-};
+using Intrinsics = ReprojectionIntrinsics;
 
-struct Measurement {
+struct Measurement : ReprojectionObservation {
   Eigen::Vector3d point_world;
-  Eigen::Vector3d observed;  // u, v and (stereo only) u_r of the undistorted keypoint
-  double sqrt_information = 1;
-  bool stereo = false;
   bool active = true;  // takes part in the current round
 };
 
@@ -42,26 +34,15 @@ using PoseJacobian = Eigen::Matrix<double, 3, kPoseTangentSize, Eigen::RowMajor>
 bool reprojectionResidual(const Measurement& m, const Intrinsics& k, const Eigen::Quaterniond& q,
                           const Eigen::Vector3d& t, double* residual, PoseJacobian* jacobian) {
   const Eigen::Vector3d p = q * m.point_world + t;
-  const bool in_front = p.z() > kMinDepth;
-  const double inv_z = 1.0 / (in_front ? p.z() : kMinDepth);
-  const double u = k.fx * p.x() * inv_z + k.cx;
-  const double v = k.fy * p.y() * inv_z + k.cy;
-  const double s = m.sqrt_information;
-  residual[0] = s * (m.observed.x() - u);
-  residual[1] = s * (m.observed.y() - v);
-  if (m.stereo) residual[2] = s * (m.observed.z() - (u - k.bf * inv_z));
-  if (!jacobian) return in_front;
-
-  // Row r of d(residual)/d(xi) is -s * [g, p x g] for g = d(predicted_r)/dp, because a left perturbation
-  // moves the camera-frame point by rho + phi x p. The depth entry of g vanishes where the depth is clamped.
-  const double inv_z2 = in_front ? inv_z * inv_z : 0.0;
-  const auto row = [&](int r, const Eigen::Vector3d& g) {
-    jacobian->row(r).head<3>() = -s * g.transpose();
-    jacobian->row(r).tail<3>() = -s * p.cross(g).transpose();
-  };
-  row(0, Eigen::Vector3d(k.fx * inv_z, 0, -k.fx * p.x() * inv_z2));
-  row(1, Eigen::Vector3d(0, k.fy * inv_z, -k.fy * p.y() * inv_z2));
-  if (m.stereo) row(2, Eigen::Vector3d(k.fx * inv_z, 0, (k.bf - k.fx * p.x()) * inv_z2));
+  if (!jacobian) return modslam::reprojectionResidual(m, k, p, residual, nullptr);
+  Eigen::Matrix3d d_residual_d_p;
+  const bool in_front = modslam::reprojectionResidual(m, k, p, residual, &d_residual_d_p);
+  // A left perturbation moves the camera-frame point by rho + phi x p, so row r of d(residual)/d(xi) is
+  // [D_r, p x D_r] for D_r = d(residual_r)/dp.
+  for (int r = 0; r < 3; ++r) {
+    jacobian->row(r).head<3>() = d_residual_d_p.row(r);
+    jacobian->row(r).tail<3>() = p.cross(d_residual_d_p.row(r).transpose()).transpose();
+  }
   return in_front;
 }
 
