@@ -38,4 +38,6 @@ modslam_test_folder(slow LABEL slow)
 add_test(NAME integration.dds_processes
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/dds_processes_test.sh
                  $<TARGET_FILE_DIR:modslamd> ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/integration/dds_processes)
-set_tests_properties(integration.dds_processes PROPERTIES LABELS slow TIMEOUT 300)
+# RUN_SERIAL: it plays at 30 Hz in real time and checks every frame's pose arrives; sharing the 2 cores with
+# another test would make the live daemon drop frames by design (drop_oldest input).
+set_tests_properties(integration.dds_processes PROPERTIES LABELS slow TIMEOUT 300 RUN_SERIAL TRUE)
