@@ -16,6 +16,7 @@
 #include "services/dds/dds_participant.hpp"
 #include "services/dds/pose_recorder.hpp"
 #include "services/dds/termination_signals.hpp"
+#include "services/tools/participant_options.hpp"
 
 // Inside namespace modslam: Fast DDS declares a global namespace `dds` too, which would make `dds::`
 // ambiguous under a using-directive.
@@ -211,7 +212,7 @@ int echoMain(int argc, char** argv) {
   }
 
   CLI::App app{"Print the samples of a modslam topic"};
-  std::string topic_name, profile_file;
+  std::string topic_name;
   double timeout_s = 0;
   EchoLimits limits;
   dds::ParticipantOptions participant;
@@ -222,15 +223,12 @@ int echoMain(int argc, char** argv) {
   app.add_option("--count", limits.count, "stop after this many samples (0 = no limit)");
   app.add_option("--timeout", timeout_s, "stop after this many seconds (0 = never)")
       ->check(CLI::Range(0.0, 1e6));
-  app.add_option("--domain", participant.domain, "DDS domain id")->check(CLI::Range(0, 232));
-  app.add_option("--dds-profile", profile_file, "Fast DDS XML profiles file (e.g. bringup/dds/profiles.xml)");
-  app.add_option("--dds-participant-profile", participant.profile, "participant profile in --dds-profile");
+  dds::addParticipantOptions(app, participant);
   CLI11_PARSE(app, argc, argv);
 
   // Before any thread exists, so the signals reach only the polling in echo().
   dds::blockTerminationSignals();
   try {
-    if (!profile_file.empty()) participant.profile_file = profile_file;
     limits.timeout = std::chrono::milliseconds(std::llround(timeout_s * 1000));
     const auto chosen = std::find_if(echoes.begin(), echoes.end(), [&](const EchoTopic& echo) {
       return topic_name == echo.short_name || topic_name == echo.spec.name;

@@ -11,6 +11,7 @@
 #include "core/logging/log.hpp"
 #include "services/dds/dataset_player.hpp"
 #include "services/dds/termination_signals.hpp"
+#include "services/tools/participant_options.hpp"
 
 // Inside namespace modslam: Fast DDS declares a global namespace `dds` too, which would make `dds::`
 // ambiguous under a using-directive.
@@ -18,7 +19,7 @@ namespace modslam {
 
 int playMain(int argc, char** argv) {
   CLI::App app{"Publish a recorded dataset over DDS as a live camera stream"};
-  std::string dataset_dir, calibration, profile_file, log_level = "info";
+  std::string dataset_dir, calibration, log_level = "info";
   dds::ParticipantOptions participant;
   participant.name = "modslam_play";
   dds::PlaybackOptions playback;
@@ -28,9 +29,7 @@ int playMain(int argc, char** argv) {
   app.add_option("--rate", playback.rate, "speed over the recorded pace (2 = twice as fast, 0 = unpaced)")
       ->check(CLI::Range(0.0, 1000.0));
   app.add_flag("--loop", playback.loop, "replay until stopped; stamps keep increasing across passes");
-  app.add_option("--domain", participant.domain, "DDS domain id")->check(CLI::Range(0, 232));
-  app.add_option("--dds-profile", profile_file, "Fast DDS XML profiles file (e.g. bringup/dds/profiles.xml)");
-  app.add_option("--dds-participant-profile", participant.profile, "participant profile in --dds-profile");
+  dds::addParticipantOptions(app, participant);
   app.add_option("--camera-id", playback.camera_id, "camera id in the calibration and frames");
   app.add_option("--wait-subscribers", wait_subscribers_s, "seconds to wait for a frame reader")
       ->check(CLI::Range(0.0, 3600.0));
@@ -46,7 +45,6 @@ int playMain(int argc, char** argv) {
   dds::blockTerminationSignals();
   try {
     log::configure(log_level);
-    if (!profile_file.empty()) participant.profile_file = profile_file;
     playback.wait_for_subscriber = std::chrono::milliseconds(std::llround(wait_subscribers_s * 1000));
     const auto dataset = openDataset(dataset_dir, calibration);
     dds::DatasetPlayer player(*dataset, participant, playback);

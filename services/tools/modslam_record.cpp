@@ -12,6 +12,7 @@
 #include "services/dds/pose_recorder.hpp"
 #include "services/dds/termination_signals.hpp"
 #include "services/reporting/latency_statistics.hpp"
+#include "services/tools/participant_options.hpp"
 
 // Inside namespace modslam: Fast DDS declares a global namespace `dds` too, which would make `dds::`
 // ambiguous under a using-directive.
@@ -37,7 +38,7 @@ void printLatency(const char* what, const LatencySummary& s) {
 
 int recordMain(int argc, char** argv) {
   CLI::App app{"Record modslamd's poses as a TUM trajectory, with per-frame latency"};
-  std::string out, latency_csv, keyframes_out, summary_json, profile_file, log_level = "info";
+  std::string out, latency_csv, keyframes_out, summary_json, log_level = "info";
   double timeout_s = 0, idle_timeout_s = 0;
   std::size_t expect = 0;
   dds::ParticipantOptions participant;
@@ -51,9 +52,7 @@ int recordMain(int argc, char** argv) {
   app.add_option("--idle-timeout", idle_timeout_s, "stop this many seconds after the latest pose (0 = never)")
       ->check(CLI::Range(0.0, 1e6));
   app.add_option("--expect", expect, "stop once this many poses arrived; exit 1 if fewer did (0 = no limit)");
-  app.add_option("--domain", participant.domain, "DDS domain id")->check(CLI::Range(0, 232));
-  app.add_option("--dds-profile", profile_file, "Fast DDS XML profiles file (e.g. bringup/dds/profiles.xml)");
-  app.add_option("--dds-participant-profile", participant.profile, "participant profile in --dds-profile");
+  dds::addParticipantOptions(app, participant);
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off");
   CLI11_PARSE(app, argc, argv);
 
@@ -61,7 +60,6 @@ int recordMain(int argc, char** argv) {
   dds::blockTerminationSignals();
   try {
     log::configure(log_level);
-    if (!profile_file.empty()) participant.profile_file = profile_file;
     const dds::RecordingLimits limits{milliseconds(timeout_s), milliseconds(idle_timeout_s), expect};
     dds::PoseRecorder recorder(participant);
     const auto started = std::chrono::steady_clock::now();
