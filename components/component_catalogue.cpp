@@ -4,6 +4,9 @@
 #include "components/features/rgbd_depth_association.hpp"
 #include "components/features/stereo_depth_association.hpp"
 #include "components/mapping/epipolar_matcher.hpp"
+#include "components/mapping/keyframe_culler.hpp"
+#include "components/mapping/landmark_culler.hpp"
+#include "components/mapping/landmark_fuser.hpp"
 #include "components/mapping/landmark_triangulator.hpp"
 #include "components/mapping/local_bundle_adjuster.hpp"
 #include "components/storage/keyframe_map_store.hpp"
@@ -30,10 +33,13 @@ void registerBuiltinComponents(ComponentRegistry& registry) {
   // C
   ProjectionMatcher::registerWith(registry);
   EpipolarMatcher::registerWith(registry);
+  LandmarkFuser::registerWith(registry);
   // OE
   LocalBundleAdjuster::registerWith(registry);
   // DM
   KeyframeDecider::registerWith(registry);
+  LandmarkCuller::registerWith(registry);
+  KeyframeCuller::registerWith(registry);
   // DS
   KeyframeMapStore::registerWith(registry);
 }

@@ -18,5 +18,17 @@ tracking:
     input_overflow: drop_oldest   # live cameras: tracking always works on the freshest frame
     keyframe_queue: 16            # keyframes are never dropped (block)
 
+# One thread, in priority order per keyframe: insert, cull recent landmarks, triangulate; then, while no
+# keyframe waits: fuse, local BA (interrupted by the next keyframe), cull redundant keyframes.
 mapping:
   store: {component: keyframe_map_store, params: {min_covisibility_weight: 15}}
+  landmark_culling: {component: recent_landmark_culler, params: {min_found_ratio: 0.25, min_observations: 2}}
+  triangulation_matcher: {component: epipolar_matcher}
+  triangulator: {component: landmark_triangulator}
+  fuser: {component: projection_fuser}
+  bundle_adjuster: {component: ceres_local_bundle_adjuster}
+  keyframe_culling: {component: redundant_keyframe_culler, params: {redundancy: 0.9}}
+  settings:
+    triangulation_neighbours: 10
+    fusion_neighbours: 10
+    fusion_second_neighbours: 5

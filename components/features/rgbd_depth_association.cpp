@@ -22,12 +22,15 @@ void validate(const RgbdDepthAssociation::Options& o, const ConfigKeyPath& key_p
     throw ConfigError(key_path("min_depth") + ": must be a positive number of metres");
   if (!(o.max_depth > o.min_depth) || !std::isfinite(o.max_depth))
     throw ConfigError(key_path("max_depth") + ": must be a finite number of metres greater than min_depth");
+  if (!(o.disparity_sigma > 0) || !std::isfinite(o.disparity_sigma))
+    throw ConfigError(key_path("disparity_sigma") + ": must be a positive number of pixels");
 }
 
 RgbdDepthAssociation::Options readOptions(Parameters& p) {
   RgbdDepthAssociation::Options o;
   o.min_depth = p.get<double>("min_depth", o.min_depth);
   o.max_depth = p.get<double>("max_depth", o.max_depth);
+  o.disparity_sigma = p.get<double>("disparity_sigma", o.disparity_sigma);
   validate(o, [&](const std::string& key) { return p.keyPath(key); });
   return o;
 }
@@ -107,6 +110,7 @@ FeatureSet RgbdDepthAssociation::extract(const RgbdDepthInput& input) {
                                 std::to_string(camera.width()) + "x" + std::to_string(camera.height()));
 
   FeatureSet result = *input.features;
+  result.disparity_sigma = static_cast<float>(options_.disparity_sigma);
   const float bf = static_cast<float>(input.camera->bf());
   const auto& sensor = input.camera->unregistered_depth;
   if (!sensor) {

@@ -7,7 +7,10 @@
 //   output:     FeatureSet: a copy of the input features with `depth` (metres) and `right_u` = u - bf / depth
 //               filled for every keypoint; both are -1 where the depth is missing, not finite or out of
 //               range.
-//   parameters: min_depth (0.1 m), max_depth (8 m).
+//               `disparity_sigma` is set to the parameter of that name.
+//   parameters: min_depth (0.1 m), max_depth (8 m), disparity_sigma (0.1 px: the standard deviation of the
+//               virtual disparity bf / depth; a Kinect-like sensor's depth noise, about 1.4 mm x depth^2 in
+//               metres, is bf x 1.4e-3 in disparity, i.e. 0.06 px at bf = 42 px, whatever the depth).
 //
 // The depth is read at the keypoint's raw pixel (rounded to the nearest one) because the depth image is
 // registered to the image as captured; right_u uses the undistorted u because it feeds pinhole geometry.
@@ -31,6 +34,7 @@ class RgbdDepthAssociation : public FComponent<RgbdDepthInput> {
     // Depth sensors report garbage below their working range and noise grows quadratically beyond it.
     double min_depth = 0.1;
     double max_depth = 8.0;
+    double disparity_sigma = 0.1;
   };
 
   // Both throw ConfigError naming the offending key.

@@ -196,6 +196,7 @@ MapEstimate LocalBundleAdjuster::optimise(const LocalBundleAdjustmentInput& inpu
     m.stereo = input.bf > 0 && o.right_u >= 0;
     m.observed = Eigen::Vector3d(o.pixel.x(), o.pixel.y(), m.stereo ? o.right_u : 0.0);
     m.sqrt_information = std::sqrt(o.inv_sigma2);
+    m.disparity_sqrt_information = std::sqrt(o.disparity_inv_sigma2);
     m.keyframe = keyframe->second;
     m.landmark = landmark->second;
     ++(m.stereo ? stereo_count : mono_count);

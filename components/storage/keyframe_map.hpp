@@ -26,7 +26,8 @@ struct Keyframe {
   std::shared_ptr<const std::vector<LandmarkId>> landmarks;
   // C6 covisibility edges, strongest first.
   std::vector<CovisibleKeyframe> covisible;
-  SampleId parent;  // spanning tree (invalid for the first keyframe)
+  SampleId parent;                 // spanning tree (invalid for the first keyframe)
+  std::vector<SampleId> children;  // spanning tree, in id order: whose parent this is
 };
 
 struct MapPoint {
@@ -42,5 +43,17 @@ struct KeyframeMap {
   std::shared_ptr<const Keyframe> keyframe(SampleId id) const { return keyframes.get(id); }
   std::shared_ptr<const MapPoint> point(LandmarkId id) const { return points.get(id); }
 };
+
+// What differs between two map versions, in id order. "changed" means added or modified (a new value
+// object: the store copies whatever it edits); "removed" means present in the older version only.
+struct MapDifference {
+  std::vector<SampleId> keyframes_changed, keyframes_removed;
+  std::vector<LandmarkId> points_changed, points_removed;
+};
+
+// Costs only what differs when `newer` descends from `older` (e.g. two snapshots of one store), since the
+// chunks no edit touched are shared and skipped without looking inside; for unrelated maps it is a full
+// comparison.
+MapDifference difference(const KeyframeMap& older, const KeyframeMap& newer);
 
 }  // namespace modslam

@@ -1,10 +1,16 @@
 // Role DS: the versioned keyframe/map-point store of the ORB-SLAM2-style composition.
-// Input: MapChange batches (keyframe insertions with their C5 observations and new landmarks, landmark
-// statistics), applied by exactly one writer thread (the mapping group).
-// Output: immutable Versioned<KeyframeMap> snapshots; each applied batch is one new version. Inserting a
-// keyframe registers its observations both ways and updates the C6 covisibility graph and spanning tree.
-// Parameters: min_covisibility_weight (15): shared landmarks needed for a covisibility edge (the strongest
-// neighbour is always linked so the graph stays connected).
+// Input: MapChange batches, applied by exactly one writer thread (the mapping group): keyframe insertions,
+// landmark statistics, new landmarks and observations, fusions, removed observations, landmarks and
+// keyframes, optimised poses and positions, in that order.
+// Output: immutable Versioned<KeyframeMap> snapshots; each applied batch is one new version. Observations are
+// kept both ways; a landmark left unobserved is removed; the viewing direction, distances and descriptor of
+// every re-observed or moved landmark are recomputed; the C6 covisibility edges of every keyframe whose
+// observations changed are recounted (symmetric, strongest first); a new keyframe's spanning-tree parent is
+// its strongest partner, and a removed keyframe's children go to its parent or siblings (ORB-SLAM2's
+// SetBadFlag); a keyframe without a parent (the root) is never removed. A batch costs what it touches:
+// untouched keyframes and points are shared with the previous version; difference() lists what changed.
+// Parameters: min_covisibility_weight (15): shared landmarks needed for a covisibility edge; below it a pair
+// is linked only when one is the other's strongest partner, so no keyframe loses its best link.
 #pragma once
 
 #include <memory>

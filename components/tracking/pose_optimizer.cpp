@@ -182,6 +182,7 @@ SamplePoseEstimate PoseOptimizer::estimate(const PoseOptimizationInput& input) {
     m.observed =
         Eigen::Vector3d(kp.undistorted.x(), kp.undistorted.y(), m.stereo ? features.right_u[f] : 0.0);
     m.sqrt_information = 1.0 / std::sqrt(sigma2);
+    if (m.stereo) m.disparity_sqrt_information = std::sqrt(features.disparityInformation(f));
     m.active = true;
     ++(m.stereo ? stereo_count : mono_count);
   }

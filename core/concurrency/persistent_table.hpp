@@ -4,6 +4,7 @@
 // Ids are expected to be allocated densely (0, 1, 2, ...), as the map store does.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <memory>
@@ -48,6 +49,27 @@ class PersistentTable {
           if (value) f(value);
   }
 
+  // Calls f(IdType id, const Value* in_older, const Value* in_this) in id order for every id whose value
+  // object differs between `older` and this table (added: in_older is null; erased: in_this is null). Chunks
+  // the two tables share are skipped whole, so two versions of one lineage cost what differs between them;
+  // unrelated tables cost their size. The pointers are valid while both tables are alive.
+  template <class F>
+  void forEachDifference(const PersistentTable& older, F&& f) const {
+    if (chunks_ == older.chunks_) return;
+    const ChunkIndex& before = *older.chunks_;
+    const ChunkIndex& after = *chunks_;
+    for (std::size_t c = 0; c < std::max(before.size(), after.size()); ++c) {
+      const Chunk* old_chunk = c < before.size() ? before[c].get() : nullptr;
+      const Chunk* new_chunk = c < after.size() ? after[c].get() : nullptr;
+      if (old_chunk == new_chunk) continue;
+      for (std::size_t i = 0; i < kChunkSize; ++i) {
+        const Value* old_value = old_chunk ? (*old_chunk)[i].get() : nullptr;
+        const Value* new_value = new_chunk ? (*new_chunk)[i].get() : nullptr;
+        if (old_value != new_value) f(IdType(c * kChunkSize + i), old_value, new_value);
+      }
+    }
+  }
+
   // True when `other` shares the chunk holding `id` with this table (no copy happened there).
   bool sharesChunkWith(const PersistentTable& other, IdType id) const {
     const std::size_t c = id.value / kChunkSize;
@@ -74,6 +96,12 @@ class PersistentTable {
       const std::size_t c = id.value / kChunkSize;
       if (!id.valid() || c >= chunks_.size() || !chunks_[c]) return nullptr;
       return (*chunks_[c])[id.value % kChunkSize];
+    }
+    // As PersistentTable::find: no reference count; valid until the entry is set or erased.
+    const Value* find(IdType id) const {
+      const std::size_t c = id.value / kChunkSize;
+      if (!id.valid() || c >= chunks_.size() || !chunks_[c]) return nullptr;
+      return (*chunks_[c])[id.value % kChunkSize].get();
     }
 
     PersistentTable commit() && {

@@ -43,12 +43,22 @@ struct FeatureSet {
   // Filled by a depth-association F component; same length as keypoints once present.
   std::vector<float> depth;    // metres along z; <= 0 means none
   std::vector<float> right_u;  // right-image u (real stereo or virtual from depth); < 0 means none
+  // Standard deviation of the disparity u - right_u, in level-0 pixels, when the sensor gives every feature
+  // the same (structured-light depth: its noise is constant in disparity, quadratic in depth); 0 means it
+  // is that of the feature's position at its octave (stereo matching at that pyramid level).
+  float disparity_sigma = 0;
 
   // Filled by a visual-word F component when present (same length as keypoints).
   std::vector<WordId> words;
 
   std::size_t size() const { return keypoints.size(); }
   bool hasDepth(FeatureIndex i) const { return i < depth.size() && depth[i] > 0; }
+  // 1 / sigma^2 of feature i's disparity (see disparity_sigma); 1 without a pyramid.
+  double disparityInformation(FeatureIndex i) const {
+    if (disparity_sigma > 0) return 1.0 / (double(disparity_sigma) * disparity_sigma);
+    const int octave = keypoints[i].octave;
+    return octave >= 0 && std::size_t(octave) < pyramid.sigma2.size() ? 1.0 / pyramid.sigma2[octave] : 1.0;
+  }
 };
 
 }  // namespace modslam

@@ -128,32 +128,25 @@ MapUpdate mapUpdate(const KeyframeMap& previous, const Versioned<KeyframeMap>& c
   const KeyframeMap& now = current.value;
   const std::uint64_t version = current.version;
 
+  const MapDifference changed = difference(previous, now);
   bool existing_keyframe_moved = false;
-  now.keyframes.forEach([&](const std::shared_ptr<const Keyframe>& keyframe) {
-    const Keyframe* before = previous.keyframes.find(keyframe->sample.id);
-    if (before == keyframe.get()) return;
-    msg::Keyframe message = encodeKeyframe(*keyframe, version, to_calibrated);
-    if (before) {
+  for (const SampleId id : changed.keyframes_changed) {
+    msg::Keyframe message = encodeKeyframe(*now.keyframes.find(id), version, to_calibrated);
+    if (const Keyframe* before = previous.keyframes.find(id)) {
       const msg::Keyframe old = encodeKeyframe(*before, version, to_calibrated);
-      if (old == message) return;
+      if (old == message) continue;
       existing_keyframe_moved = existing_keyframe_moved || !(old.pose() == message.pose());
     }
     update.keyframes.push_back(std::move(message));
-  });
-  previous.keyframes.forEach([&](const std::shared_ptr<const Keyframe>& keyframe) {
-    if (!now.keyframes.contains(keyframe->sample.id))
-      update.removed_keyframes.push_back(keyframe->sample.id.value);
-  });
+  }
+  for (const SampleId id : changed.keyframes_removed)
+    update.removed_keyframes.push_back(id.value);
 
   std::set<std::uint32_t> candidate_chunks;
-  now.points.forEach([&](const std::shared_ptr<const MapPoint>& point) {
-    if (previous.points.find(point->landmark.id) != point.get())
-      candidate_chunks.insert(chunkOf(point->landmark.id, points_per_chunk));
-  });
-  previous.points.forEach([&](const std::shared_ptr<const MapPoint>& point) {
-    if (!now.points.contains(point->landmark.id))
-      candidate_chunks.insert(chunkOf(point->landmark.id, points_per_chunk));
-  });
+  for (const LandmarkId id : changed.points_changed)
+    candidate_chunks.insert(chunkOf(id, points_per_chunk));
+  for (const LandmarkId id : changed.points_removed)
+    candidate_chunks.insert(chunkOf(id, points_per_chunk));
   for (const std::uint32_t chunk : candidate_chunks) {
     msg::MapPointChunk message = encodeMapPointChunk(now, chunk, points_per_chunk, version);
     if (message.points().empty()) {

@@ -22,6 +22,7 @@ DatasetRunResult runOnDataset(const Dataset& dataset, Composition& composition,
                               const DatasetRunOptions& options) {
   PipelineOverrides overrides;
   overrides.sequential = options.sequential;
+  overrides.insertion_only_mapping = options.insertion_only_mapping;
   // Offline, every frame must be tracked: the reader waits for tracking instead of dropping frames.
   if (!options.realtime) overrides.input_policy = OverflowPolicy::kBlock;
   overrides.result_policy = OverflowPolicy::kBlock;
@@ -65,6 +66,7 @@ DatasetRunResult runOnDataset(const Dataset& dataset, Composition& composition,
   for (const auto& r : run.results)
     if (r.pose_valid) run.trajectory.push_back({r.stamp, r.T_world_camera});
   run.counters = pipeline.counters();
+  run.mapping = pipeline.mappingReports();
   run.map = pipeline.map();
   run.map->value.keyframes.forEach([&](const auto& keyframe) {
     run.keyframes.push_back(
@@ -100,11 +102,48 @@ nlohmann::json timingsJson(const DatasetRunResult& run) {
   for (const auto& [stage, samples] : per_stage)
     summary[stage] = toJson(summarizeLatency(samples));
   summary["end_to_end"] = toJson(summarizeLatency(end_to_end));
+
+  nlohmann::json mapping_frames = nlohmann::json::array();
+  std::vector<double> mapping_total, bundle_adjustment;
+  nlohmann::json mapping_counts = {{"keyframes", run.mapping.size()}};
+  const auto count = [&](const char* key, int value) {
+    mapping_counts[key] = mapping_counts.value(key, 0) + value;
+  };
+  for (const KeyframeMappingReport& m : run.mapping) {
+    mapping_frames.push_back({{"keyframe", m.keyframe.value},
+                              {"total_ms", m.total_ms},
+                              {"insertion_ms", m.insertion_ms},
+                              {"landmark_culling_ms", m.landmark_culling_ms},
+                              {"triangulation_ms", m.triangulation_ms},
+                              {"fusion_ms", m.fusion_ms},
+                              {"bundle_adjustment_ms", m.bundle_adjustment_ms},
+                              {"keyframe_culling_ms", m.keyframe_culling_ms},
+                              {"bundle_adjusted", m.bundle_adjusted},
+                              {"bundle_adjustment_interrupted", m.bundle_adjustment_interrupted},
+                              {"bundle_adjustment_keyframes", m.bundle_adjustment_keyframes},
+                              {"bundle_adjustment_landmarks", m.bundle_adjustment_landmarks}});
+    mapping_total.push_back(m.total_ms);
+    if (m.bundle_adjusted) bundle_adjustment.push_back(m.bundle_adjustment_ms);
+    count("bundle_adjustments", m.bundle_adjusted);
+    count("bundle_adjustments_interrupted", m.bundle_adjustment_interrupted);
+    count("landmarks_culled", m.landmarks_culled);
+    count("landmarks_triangulated", m.landmarks_triangulated);
+    count("observations_added", m.observations_added);
+    count("landmarks_fused", m.landmarks_fused);
+    count("keyframes_culled", m.keyframes_culled);
+    count("observations_rejected", m.rejected_observations);
+  }
+  nlohmann::json mapping = {{"per_keyframe", mapping_frames},
+                            {"counts", mapping_counts},
+                            {"keyframe_ms", toJson(summarizeLatency(mapping_total))},
+                            {"bundle_adjustment_ms", toJson(summarizeLatency(bundle_adjustment))}};
   return {{"frames", frames},
           {"summary_ms", summary},
+          {"mapping", mapping},
           {"frames_submitted", run.frames_submitted},
           {"frames_tracked", run.trajectory.size()},
           {"keyframes", run.keyframes.size()},
+          {"map_points", run.map ? run.map->value.points.size() : 0},
           {"wall_seconds", run.wall_seconds}};
 }
 

@@ -19,6 +19,7 @@ namespace modslam {
 struct DatasetRunOptions {
   bool realtime = false;    // pace frames at the dataset's rate (frames may then be dropped by policy)
   bool sequential = false;  // tracking and mapping on the caller's thread (deterministic)
+  bool insertion_only_mapping = false;  // the tracking-only baseline: mapping only inserts keyframes
   std::size_t first_frame = 0;
   std::size_t max_frames = 0;  // 0 = all
   // Lets a test replace frame i (e.g. a black frame) before it is submitted.
@@ -30,6 +31,7 @@ struct DatasetRunResult {
   Trajectory trajectory;                // camera poses of the frames with a valid pose
   Trajectory keyframes;                 // keyframe poses in the final map version
   PipelineCounters counters;
+  std::vector<KeyframeMappingReport> mapping;  // one per keyframe the mapping group processed
   std::shared_ptr<const Versioned<KeyframeMap>> map;
   std::size_t frames_submitted = 0;
   double wall_seconds = 0;
@@ -39,7 +41,8 @@ DatasetRunResult runOnDataset(const Dataset& dataset, Composition& composition,
                               const ComponentRegistry& registry, const CameraCalibration& calibration,
                               const DatasetRunOptions& options);
 
-// Per-frame stage durations and their summaries, as written to timings.json.
+// Per-frame stage durations and their summaries, and per-keyframe mapping durations and counts with
+// theirs, as written to timings.json.
 nlohmann::json timingsJson(const DatasetRunResult& run);
 void writeRunOutputs(const DatasetRunResult& run, const std::filesystem::path& directory);
 

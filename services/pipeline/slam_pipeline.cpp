@@ -8,13 +8,6 @@ namespace modslam {
 
 namespace {
 using namespace std::chrono_literals;
-
-std::shared_ptr<KeyframeMapStore> buildStore(Composition& composition, const ComponentRegistry& registry) {
-  auto store = registry.create<MapStore>(composition.slot("mapping", "store"));
-  auto concrete = std::dynamic_pointer_cast<KeyframeMapStore>(store);
-  if (!concrete) throw ConfigError("mapping.store: the ORB-SLAM2-style pipeline needs keyframe_map_store");
-  return concrete;
-}
 }  // namespace
 
 SlamPipeline::Configuration SlamPipeline::configure(Composition& composition,
@@ -37,6 +30,9 @@ SlamPipeline::Configuration SlamPipeline::configure(Composition& composition,
   o.keyframe_capacity = p.get<int>("keyframe_queue", int(o.keyframe_capacity), positive, "positive");
   c.tracking = TrackingSettings::fromParameters(p);
   p.finish();
+  Parameters mapping = composition.settings("mapping");
+  c.mapping = MappingSettings::fromParameters(mapping);
+  mapping.finish();
   if (overrides.input_policy) o.input_policy = *overrides.input_policy;
   if (overrides.result_policy) o.result_policy = *overrides.result_policy;
   c.sequential = overrides.sequential;
@@ -45,18 +41,23 @@ SlamPipeline::Configuration SlamPipeline::configure(Composition& composition,
 
 SlamPipeline::SlamPipeline(Composition& composition, const ComponentRegistry& registry,
                            const CameraCalibration& calibration, const PipelineOverrides& overrides)
-    : SlamPipeline(composition, registry, calibration, configure(composition, overrides)) {}
+    : SlamPipeline(composition, registry, calibration, configure(composition, overrides),
+                   MappingSlots::fromComposition(composition, registry, overrides.insertion_only_mapping)) {}
 
 SlamPipeline::SlamPipeline(Composition& composition, const ComponentRegistry& registry,
-                           const CameraCalibration& calibration, const Configuration& c)
+                           const CameraCalibration& calibration, const Configuration& c,
+                           MappingSlots mapping_slots)
     : sequential_(c.sequential),
-      store_(buildStore(composition, registry)),
+      store_(mapping_slots.store),
       input_(c.options.input_capacity, c.options.input_policy),
       results_(c.options.result_capacity, c.options.result_policy),
       keyframes_(c.options.keyframe_capacity, OverflowPolicy::kBlock),
       tracker_(std::make_unique<Tracker>(TrackingSlots::fromComposition(composition, registry, calibration),
                                          c.tracking, calibration, *store_, keyframes_, sample_ids_,
-                                         landmark_ids_)) {}
+                                         landmark_ids_)),
+      mapper_(std::make_unique<LocalMapper>(
+          std::move(mapping_slots), c.mapping,
+          MappingCamera{tracker_->camera(), tracker_->bf(), tracker_->baseline()}, landmark_ids_)) {}
 
 SlamPipeline::~SlamPipeline() {
   stop();
@@ -127,10 +128,13 @@ void SlamPipeline::process(TracedFrame frame) {
   else if (result.state == TrackingState::kLost)
     ++lost_;
   if (result.input_rejected) reject(RejectReason::kBadFrame, result.reason);
-  if (result.keyframe) ++keyframes_inserted_;
+  if (result.keyframe) {
+    ++keyframes_inserted_;
+    mapper_->interrupt();  // a local BA in progress gives way to the keyframe just queued
+  }
   if (sequential_)
     while (auto change = keyframes_.tryPop())
-      store_->apply(*change);
+      map(*change);
   result.trace.stamp(Stage::kPosePublished);
   results_.push(std::move(result));
 }
@@ -153,7 +157,17 @@ void SlamPipeline::mappingLoop() {
       if (keyframes_.closed() && keyframes_.depth() == 0) break;
       continue;
     }
-    store_->apply(*change);
+    map(*change);
+  }
+}
+
+void SlamPipeline::map(const MapChange& change) {
+  try {
+    mapper_->process(change, [this] { return keyframes_.depth() > 0; });
+  } catch (const std::exception& e) {
+    // A component failing on one keyframe must not end the service; the map keeps what was applied.
+    ++mapping_failures_;
+    log::get("mapping")->error("mapping failed on a keyframe batch: {}", e.what());
   }
 }
 
@@ -165,7 +179,7 @@ void SlamPipeline::stop() {
   if (mapping_thread_.joinable()) mapping_thread_.join();
   if (sequential_)
     while (auto change = keyframes_.tryPop())
-      store_->apply(*change);
+      map(*change);
 }
 
 PipelineCounters SlamPipeline::counters() const {
@@ -178,6 +192,7 @@ PipelineCounters SlamPipeline::counters() const {
   c.tracked = tracked_.load();
   c.lost = lost_.load();
   c.keyframes_inserted = keyframes_inserted_.load();
+  c.mapping_failures = mapping_failures_.load();
   return c;
 }
 

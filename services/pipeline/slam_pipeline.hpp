@@ -2,8 +2,9 @@
 // bounded lock-free queues, with the map store behind its versioned snapshot interface.
 //
 //   submit() --[input queue]--> tracking thread --[result queue]--> nextResult()
-//                                   |  reads map snapshots
-//                                   +--[keyframe queue, block]--> mapping thread (single writer of the map)
+//                                   |  reads map snapshots              ^ map snapshots
+//                                   +--[keyframe queue, block]--> mapping thread (LocalMapper, the single
+//                                                                 writer of the map store)
 //
 // `sequential` runs the same stages on the caller's thread (tracking, then mapping drains its queue) for
 // deterministic tests; otherwise each group has its own thread. Inputs that cannot be tracked (wrong type or
@@ -22,6 +23,7 @@
 #include "core/composition/component_registry.hpp"
 #include "core/composition/composition.hpp"
 #include "core/concurrency/bounded_queue.hpp"
+#include "services/mapping/local_mapper.hpp"
 #include "services/tracking/tracker.hpp"
 
 namespace modslam {
@@ -39,6 +41,9 @@ struct PipelineOptions {
 // What a caller may change about how the composition runs (not what it computes).
 struct PipelineOverrides {
   bool sequential = false;
+  // Mapping inserts keyframes and does nothing else (no triangulation, fusion, local BA or culling): the
+  // tracking-only baseline of the same composition, for comparisons.
+  bool insertion_only_mapping = false;
   std::optional<OverflowPolicy> input_policy;  // offline runs block instead of dropping frames
   std::optional<OverflowPolicy> result_policy;
 };
@@ -56,6 +61,7 @@ struct PipelineCounters {
   QueueCounters input, results, keyframes;
   std::map<std::string, std::uint64_t> rejected;  // reason name -> count
   std::uint64_t tracked = 0, lost = 0, keyframes_inserted = 0;
+  std::uint64_t mapping_failures = 0;  // batches a mapping component threw on (logged as errors)
 };
 
 class SlamPipeline {
@@ -87,20 +93,25 @@ class SlamPipeline {
     return tracker_->toCalibratedCamera(T_world_tracked);
   }
   PipelineCounters counters() const;
+  // What the mapping group did per keyframe so far.
+  std::vector<KeyframeMappingReport> mappingReports() const { return mapper_->reports(); }
 
  private:
   struct Configuration {
     PipelineOptions options;
     TrackingSettings tracking;
+    MappingSettings mapping;
     bool sequential = false;
   };
   static Configuration configure(Composition& composition, const PipelineOverrides& overrides);
   SlamPipeline(Composition& composition, const ComponentRegistry& registry,
-               const CameraCalibration& calibration, const Configuration& configuration);
+               const CameraCalibration& calibration, const Configuration& configuration,
+               MappingSlots mapping_slots);
 
   void trackingLoop();
   void mappingLoop();
   void process(TracedFrame frame);
+  void map(const MapChange& change);  // the mapping group's step for one batch
   void reject(RejectReason reason, const std::string& detail);
 
   const bool sequential_;
@@ -111,13 +122,14 @@ class SlamPipeline {
   BoundedQueue<TrackingResult> results_;
   BoundedQueue<MapChange> keyframes_;
   std::unique_ptr<Tracker> tracker_;
+  std::unique_ptr<LocalMapper> mapper_;
   std::thread tracking_thread_, mapping_thread_;
   std::atomic<bool> stopping_{false};
   bool started_ = false;
 
   std::optional<double> last_stamp_;  // submit() is called from one producer thread
   std::array<std::atomic<std::uint64_t>, static_cast<std::size_t>(RejectReason::kCount)> rejected_{};
-  std::atomic<std::uint64_t> tracked_{0}, lost_{0}, keyframes_inserted_{0};
+  std::atomic<std::uint64_t> tracked_{0}, lost_{0}, keyframes_inserted_{0}, mapping_failures_{0};
 };
 
 }  // namespace modslam

@@ -46,6 +46,22 @@ void printSummary(const DatasetRunResult& run, const nlohmann::json& timings) {
     std::printf("  %-18s %8.2f %8.2f %8.2f %8.2f\n", stage, s["p50_ms"].get<double>(),
                 s["p90_ms"].get<double>(), s["p99_ms"].get<double>(), s["max_ms"].get<double>());
   }
+  const auto& mapping = timings["mapping"];
+  if (mapping["counts"]["keyframes"].get<std::size_t>() == 0) return;
+  const auto& per_keyframe = mapping["keyframe_ms"];
+  const auto& counts = mapping["counts"];
+  std::printf(
+      "mapping: %zu keyframes, %.1f ms mean (p50 %.1f, p99 %.1f); local BA %d times (%d interrupted), "
+      "median %.1f ms\n",
+      counts["keyframes"].get<std::size_t>(), per_keyframe["mean_ms"].get<double>(),
+      per_keyframe["p50_ms"].get<double>(), per_keyframe["p99_ms"].get<double>(),
+      counts.value("bundle_adjustments", 0), counts.value("bundle_adjustments_interrupted", 0),
+      mapping["bundle_adjustment_ms"]["p50_ms"].get<double>());
+  std::printf(
+      "  landmarks: %d triangulated, %d fused, %d observations added, %d culled; %d keyframes culled\n",
+      counts.value("landmarks_triangulated", 0), counts.value("landmarks_fused", 0),
+      counts.value("observations_added", 0), counts.value("landmarks_culled", 0),
+      counts.value("keyframes_culled", 0));
 }
 
 }  // namespace
@@ -53,7 +69,7 @@ void printSummary(const DatasetRunResult& run, const nlohmann::json& timings) {
 int main(int argc, char** argv) {
   CLI::App app{"Run a modslam composition over a recorded dataset (TUM RGB-D, EuRoC, KITTI, synthetic)"};
   std::string config, dataset_dir, out_dir, calibration_override, log_level = "info";
-  bool realtime = false, sequential = false;
+  bool realtime = false, sequential = false, insertion_only_mapping = false;
   std::size_t max_frames = 0, first_frame = 0;
   bool list_components = false;
   app.add_option("--config", config, "camera/composition config (bringup/config/*.yaml)");
@@ -63,6 +79,8 @@ int main(int argc, char** argv) {
   app.add_option("--calibration", calibration_override, "calibration YAML overriding config and dataset");
   app.add_flag("--realtime", realtime, "pace frames at the dataset's rate (frames may be dropped)");
   app.add_flag("--sequential", sequential, "run all groups on one thread (deterministic)");
+  app.add_flag("--insertion-only-mapping", insertion_only_mapping,
+               "mapping only inserts keyframes (no triangulation, fusion, local BA, culling): the baseline");
   app.add_option("--first-frame", first_frame, "skip frames before this index");
   app.add_option("--max-frames", max_frames, "process at most this many frames (0 = all)");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off");
@@ -88,6 +106,7 @@ int main(int argc, char** argv) {
     DatasetRunOptions options;
     options.realtime = realtime;
     options.sequential = sequential;
+    options.insertion_only_mapping = insertion_only_mapping;
     options.first_frame = first_frame;
     options.max_frames = max_frames;
     const DatasetRunResult run =

@@ -437,8 +437,11 @@ TrackingResult Tracker::track(TracedFrame traced) {
   result.trace = traced.trace;
   snapshot_ = map_.snapshot();
   result.map_version = snapshot_->version;
+  // A pending landmark is done with once its keyframe has landed: the map holds it, or mapping has already
+  // culled or fused it away.
+  const SampleId landed = snapshot_->value.newest_keyframe;
   for (auto it = pending_.begin(); it != pending_.end();)
-    it = snapshot_->value.points.contains(it->first) ? pending_.erase(it) : std::next(it);
+    it = landed.valid() && it->second.reference_sample <= landed ? pending_.erase(it) : std::next(it);
 
   std::string error;
   FrameState frame;

@@ -80,6 +80,11 @@ class Tracker {
   TrackingResult track(TracedFrame frame);
 
   SE3 toCalibratedCamera(const SE3& T_world_tracked) const;
+  // The camera keyframes are tracked with, which the mapping group's geometry uses too: the ideal colour
+  // camera (RGB-D) or the rectified left camera (stereo), baseline * fx (virtual for RGB-D) and baseline.
+  const PinholeCamera& camera() const { return camera_; }
+  double bf() const { return bf_; }
+  double baseline() const { return baseline_; }
 
  private:
   struct FrameState {

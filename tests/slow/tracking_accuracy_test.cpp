@@ -29,8 +29,11 @@ class TrackingAccuracy : public ::testing::TestWithParam<AccuracyCase> {};
 void expectEveryFrameTrackedWithin(const Dataset& dataset, Composition& composition, double max_ate_m,
                                    const std::string& name) {
   composition.raw("camera");
+  DatasetRunOptions options;
+  options.insertion_only_mapping = true;  // the tracking group alone; tests/slow/mapping_accuracy_test.cpp
+                                          // covers what mapping adds
   const DatasetRunResult run =
-      runOnDataset(dataset, composition, builtinComponents(), dataset.calibration(), DatasetRunOptions{});
+      runOnDataset(dataset, composition, builtinComponents(), dataset.calibration(), options);
   ASSERT_EQ(run.results.size(), dataset.size());
   for (const auto& r : run.results)
     EXPECT_TRUE(r.pose_valid) << "frame " << r.sequence << ": " << r.reason;
