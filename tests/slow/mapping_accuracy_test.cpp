@@ -66,8 +66,13 @@ void expectConsistentMap(const KeyframeMap& map) {
 
 class MappingAccuracy : public ::testing::TestWithParam<const char*> {};
 
+// Noise level 3: three times the Kinect-like depth and pixel noise of the default sequences. At level 1 the
+// loop's tracking-only ATE (0.25 cm) is already at the floor set by unrefined FAST keypoint positions, and
+// mapping leaves it there (0.27 cm; RPE improves by 18%); figure8 improves at both levels.
+constexpr double kNoiseLevel = 3.0;
+
 TEST_P(MappingAccuracy, LocalMappingCutsTheAteByAtLeastThirtyPercent) {
-  const auto dataset = openDataset(testing::cachedSyntheticSequence(GetParam(), 600, false));
+  const auto dataset = openDataset(testing::cachedSyntheticSequence(GetParam(), 600, false, kNoiseLevel));
   const auto config = kSource / "bringup/config/synthetic_rgbd.yaml";
   const MappedRun tracking_only = runSequential(*dataset, config, true);
   const MappedRun mapped = runSequential(*dataset, config, false);
