@@ -39,7 +39,7 @@ python3 - "$out" "${runs[@]}" <<'PY'
 import json, sys
 out = sys.argv[1]
 print(f"{'run':17} {'mode':13} {'frames':>6} {'track p50':>9} {'p99':>6} {'ATE cm':>7} {'KFs':>4} {'points':>6}"
-      f" {'map mean':>8} {'p50':>6} {'BA p50':>6} {'BA n':>5}")
+      f" {'map mean':>8} {'p50':>6} {'CPU mean':>8} {'BA p50':>6} {'BA n':>5} {'intr':>4}")
 for run in sys.argv[2:]:
     name = run.split('|')[0]
     p99 = {}
@@ -55,6 +55,7 @@ for run in sys.argv[2:]:
         ba = m["bundle_adjustment_ms"]
         print(f"{name:17} {mode:13} {t['frames_tracked']:>6} {s['p50_ms']:>9.2f} {s['p99_ms']:>6.2f} {ate:>7}"
               f" {t['keyframes']:>4} {t.get('map_points', 0):>6} {m['keyframe_ms']['mean_ms']:>8.1f}"
-              f" {m['keyframe_ms']['p50_ms']:>6.1f} {ba['p50_ms']:>6.1f} {ba['count']:>5}")
+              f" {m['keyframe_ms']['p50_ms']:>6.1f} {m['keyframe_cpu_ms']['mean_ms']:>8.1f} {ba['p50_ms']:>6.1f}"
+              f" {ba['count']:>5} {m['counts'].get('bundle_adjustments_interrupted', 0):>4}")
     print(f"{'':17} tracking p99 with / without mapping: {p99['mapping'] / p99['tracking_only']:.2f}")
 PY

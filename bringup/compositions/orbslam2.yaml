@@ -32,3 +32,5 @@ mapping:
     triangulation_neighbours: 10
     fusion_neighbours: 10
     fusion_second_neighbours: 5
+    local_window_keyframes: 15    # the new keyframe and its 15 strongest covisible ones are adjusted
+    thread_nice: 10               # tracking gets the CPU first when cores are short

@@ -109,6 +109,8 @@ void validate(const LocalBundleAdjuster::Options& o, const ConfigKeyPath& key_pa
   if (!(o.chi2_mono > 0)) fail("chi2_mono", "a positive number");
   if (!(o.chi2_stereo > 0)) fail("chi2_stereo", "a positive number");
   if (o.max_threads < 1) fail("max_threads", "an integer >= 1");
+  if (o.linear_solver != "sparse_schur" && o.linear_solver != "dense_schur")
+    fail("linear_solver", "sparse_schur or dense_schur");
 }
 
 LocalBundleAdjuster::Options readOptions(Parameters& p) {
@@ -118,6 +120,7 @@ LocalBundleAdjuster::Options readOptions(Parameters& p) {
   o.chi2_mono = p.get<double>("chi2_mono", o.chi2_mono);
   o.chi2_stereo = p.get<double>("chi2_stereo", o.chi2_stereo);
   o.max_threads = p.get<int>("max_threads", o.max_threads);
+  o.linear_solver = p.get<std::string>("linear_solver", o.linear_solver);
   validate(o, [&](const std::string& key) { return p.keyPath(key); });
   return o;
 }
@@ -273,7 +276,8 @@ MapEstimate LocalBundleAdjuster::optimise(const LocalBundleAdjustmentInput& inpu
 
   AbortCallback abort_callback(input.abort);
   ceres::Solver::Options solver_options;
-  solver_options.linear_solver_type = ceres::SPARSE_SCHUR;
+  solver_options.linear_solver_type =
+      options_.linear_solver == "dense_schur" ? ceres::DENSE_SCHUR : ceres::SPARSE_SCHUR;
   solver_options.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
   solver_options.num_threads = options_.max_threads;
   solver_options.logging_type = ceres::SILENT;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -10,6 +11,12 @@
 namespace modslam {
 
 namespace {
+
+double threadCpuMs() {
+  timespec now{};
+  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &now);
+  return 1e3 * double(now.tv_sec) + 1e-6 * double(now.tv_nsec);
+}
 
 class Stopwatch {
  public:
@@ -82,6 +89,10 @@ MappingSettings MappingSettings::fromParameters(Parameters& p) {
   s.fusion_neighbours = p.get<int>("fusion_neighbours", s.fusion_neighbours, non_negative, "non-negative");
   s.fusion_second_neighbours =
       p.get<int>("fusion_second_neighbours", s.fusion_second_neighbours, non_negative, "non-negative");
+  s.local_window_keyframes =
+      p.get<int>("local_window_keyframes", s.local_window_keyframes, non_negative, "non-negative");
+  s.thread_nice = p.get<int>(
+      "thread_nice", s.thread_nice, [](const int& v) { return v >= 0 && v <= 19; }, "in 0..19");
   s.close_depth_baselines = p.get<double>(
       "close_depth_baselines", s.close_depth_baselines, [](const double& v) { return v > 0; }, "positive");
   return s;
@@ -98,6 +109,7 @@ std::vector<KeyframeMappingReport> LocalMapper::reports() const {
 
 void LocalMapper::process(const MapChange& change, const std::function<bool()>& keyframe_waiting) {
   Stopwatch total, step;
+  const double cpu_start = threadCpuMs();
   apply(change);
   for (const KeyframeInsertion& insertion : change.insertions)
     for (const NewLandmark& created : insertion.created)
@@ -126,6 +138,7 @@ void LocalMapper::process(const MapChange& change, const std::function<bool()>& 
     }
   }
   report.total_ms = total.lapMs();
+  report.cpu_ms = threadCpuMs() - cpu_start;
   log::get("mapping")->debug(
       "keyframe {}: {:.1f} ms; culled {} landmarks, triangulated {}, fused {} (+{} observations), BA {} "
       "keyframes (+{} fixed) {} landmarks {:.1f} ms{}, culled {} keyframes",
@@ -342,8 +355,10 @@ void LocalMapper::adjustLocalWindow(SampleId id, KeyframeMappingReport& report) 
   // other keyframe observing those landmarks. The root stays fixed: it anchors the map's gauge.
   std::unordered_map<SampleId, std::shared_ptr<const Keyframe>> window;
   window.emplace(id, keyframe);
-  for (const CovisibleKeyframe& c : keyframe->covisible)
+  for (const CovisibleKeyframe& c : keyframe->covisible) {
+    if (settings_.local_window_keyframes > 0 && int(window.size()) > settings_.local_window_keyframes) break;
     if (auto neighbour = map.keyframe(c.id)) window.emplace(c.id, std::move(neighbour));
+  }
   std::vector<LandmarkId> landmarks;
   std::unordered_set<LandmarkId> in_window;
   for (const auto& [kid, kf] : window)
@@ -397,6 +412,7 @@ void LocalMapper::adjustLocalWindow(SampleId id, KeyframeMappingReport& report) 
   report.bundle_adjustment_keyframes = static_cast<int>(window.size());
   report.bundle_adjustment_fixed_keyframes = static_cast<int>(input.keyframes.size() - window.size());
   report.bundle_adjustment_landmarks = static_cast<int>(landmarks.size());
+  report.bundle_adjustment_observations = static_cast<int>(input.observations.size());
   report.rejected_observations = static_cast<int>(estimate.rejected_observations.size());
 
   MapChange change;

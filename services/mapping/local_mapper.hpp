@@ -54,6 +54,13 @@ struct MappingSettings {
   // Keyframe culling counts only landmarks closer than this many baselines (RGB-D/stereo), as tracking's
   // "close" points: far ones are poorly fixed by a single keyframe.
   double close_depth_baselines = 40;
+  // Local BA window: the new keyframe and at most this many of its covisible keyframes, strongest first
+  // (0: all, as ORB-SLAM2). A long stay in one room makes every keyframe covisible with every other, and
+  // the window then grows until BA can never finish between keyframes.
+  int local_window_keyframes = 15;
+  // Niceness of the mapping thread (0-19): on a machine with fewer cores than busy threads, tracking (the
+  // latency that matters) gets the CPU first; mapping catches up when tracking waits for the next frame.
+  int thread_nice = 10;
 
   static MappingSettings fromParameters(Parameters& parameters);
 };
@@ -70,10 +77,12 @@ struct KeyframeMappingReport {
   SampleId keyframe;
   double insertion_ms = 0, landmark_culling_ms = 0, triangulation_ms = 0, fusion_ms = 0,
          bundle_adjustment_ms = 0, keyframe_culling_ms = 0, total_ms = 0;
+  // CPU time the mapping thread spent on it: total_ms minus the time other threads had the core.
+  double cpu_ms = 0;
   bool bundle_adjusted = false;  // step 5 ran (it is skipped when a keyframe was already waiting)
   bool bundle_adjustment_interrupted = false;
   int bundle_adjustment_keyframes = 0, bundle_adjustment_fixed_keyframes = 0, bundle_adjustment_landmarks = 0,
-      rejected_observations = 0;
+      bundle_adjustment_observations = 0, rejected_observations = 0;
   int landmarks_culled = 0, landmarks_triangulated = 0, observations_added = 0, landmarks_fused = 0,
       keyframes_culled = 0;
 };

@@ -104,7 +104,7 @@ nlohmann::json timingsJson(const DatasetRunResult& run) {
   summary["end_to_end"] = toJson(summarizeLatency(end_to_end));
 
   nlohmann::json mapping_frames = nlohmann::json::array();
-  std::vector<double> mapping_total, bundle_adjustment;
+  std::vector<double> mapping_total, mapping_cpu, bundle_adjustment;
   nlohmann::json mapping_counts = {{"keyframes", run.mapping.size()}};
   const auto count = [&](const char* key, int value) {
     mapping_counts[key] = mapping_counts.value(key, 0) + value;
@@ -112,6 +112,7 @@ nlohmann::json timingsJson(const DatasetRunResult& run) {
   for (const KeyframeMappingReport& m : run.mapping) {
     mapping_frames.push_back({{"keyframe", m.keyframe.value},
                               {"total_ms", m.total_ms},
+                              {"cpu_ms", m.cpu_ms},
                               {"insertion_ms", m.insertion_ms},
                               {"landmark_culling_ms", m.landmark_culling_ms},
                               {"triangulation_ms", m.triangulation_ms},
@@ -121,8 +122,11 @@ nlohmann::json timingsJson(const DatasetRunResult& run) {
                               {"bundle_adjusted", m.bundle_adjusted},
                               {"bundle_adjustment_interrupted", m.bundle_adjustment_interrupted},
                               {"bundle_adjustment_keyframes", m.bundle_adjustment_keyframes},
-                              {"bundle_adjustment_landmarks", m.bundle_adjustment_landmarks}});
+                              {"bundle_adjustment_landmarks", m.bundle_adjustment_landmarks},
+                              {"bundle_adjustment_fixed_keyframes", m.bundle_adjustment_fixed_keyframes},
+                              {"bundle_adjustment_observations", m.bundle_adjustment_observations}});
     mapping_total.push_back(m.total_ms);
+    mapping_cpu.push_back(m.cpu_ms);
     if (m.bundle_adjusted) bundle_adjustment.push_back(m.bundle_adjustment_ms);
     count("bundle_adjustments", m.bundle_adjusted);
     count("bundle_adjustments_interrupted", m.bundle_adjustment_interrupted);
@@ -136,6 +140,7 @@ nlohmann::json timingsJson(const DatasetRunResult& run) {
   nlohmann::json mapping = {{"per_keyframe", mapping_frames},
                             {"counts", mapping_counts},
                             {"keyframe_ms", toJson(summarizeLatency(mapping_total))},
+                            {"keyframe_cpu_ms", toJson(summarizeLatency(mapping_cpu))},
                             {"bundle_adjustment_ms", toJson(summarizeLatency(bundle_adjustment))}};
   return {{"frames", frames},
           {"summary_ms", summary},

@@ -1,6 +1,10 @@
 #include "services/pipeline/slam_pipeline.hpp"
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
+#include <sys/resource.h>
+#include <unistd.h>
 
 #include "core/logging/log.hpp"
 
@@ -8,6 +12,15 @@ namespace modslam {
 
 namespace {
 using namespace std::chrono_literals;
+
+// Linux gives each thread its own nice value (setpriority on the thread id); failing is harmless, so it is
+// only logged.
+void lowerThisThreadsPriority(int nice) {
+  if (nice <= 0) return;
+  if (::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), nice) != 0)
+    log::get("pipeline")
+        ->warn("could not lower the mapping thread's priority to nice {}: {}", nice, std::strerror(errno));
+}
 }  // namespace
 
 SlamPipeline::Configuration SlamPipeline::configure(Composition& composition,
@@ -48,13 +61,14 @@ SlamPipeline::SlamPipeline(Composition& composition, const ComponentRegistry& re
                            const CameraCalibration& calibration, const Configuration& c,
                            MappingSlots mapping_slots)
     : sequential_(c.sequential),
+      mapping_nice_(c.mapping.thread_nice),
       store_(mapping_slots.store),
       input_(c.options.input_capacity, c.options.input_policy),
       results_(c.options.result_capacity, c.options.result_policy),
       keyframes_(c.options.keyframe_capacity, OverflowPolicy::kBlock),
       tracker_(std::make_unique<Tracker>(TrackingSlots::fromComposition(composition, registry, calibration),
                                          c.tracking, calibration, *store_, keyframes_, sample_ids_,
-                                         landmark_ids_)),
+                                         landmark_ids_, mapping_busy_)),
       mapper_(std::make_unique<LocalMapper>(
           std::move(mapping_slots), c.mapping,
           MappingCamera{tracker_->camera(), tracker_->bf(), tracker_->baseline()}, landmark_ids_)) {}
@@ -68,7 +82,10 @@ void SlamPipeline::start() {
   started_ = true;
   if (sequential_) return;
   // The mapping thread becomes the store's only writer.
-  mapping_thread_ = std::thread([this] { mappingLoop(); });
+  mapping_thread_ = std::thread([this] {
+    lowerThisThreadsPriority(mapping_nice_);
+    mappingLoop();
+  });
   tracking_thread_ = std::thread([this] { trackingLoop(); });
 }
 
@@ -162,6 +179,7 @@ void SlamPipeline::mappingLoop() {
 }
 
 void SlamPipeline::map(const MapChange& change) {
+  mapping_busy_.store(true, std::memory_order_relaxed);
   try {
     mapper_->process(change, [this] { return keyframes_.depth() > 0; });
   } catch (const std::exception& e) {
@@ -169,6 +187,7 @@ void SlamPipeline::map(const MapChange& change) {
     ++mapping_failures_;
     log::get("mapping")->error("mapping failed on a keyframe batch: {}", e.what());
   }
+  mapping_busy_.store(false, std::memory_order_relaxed);
 }
 
 void SlamPipeline::stop() {

@@ -115,12 +115,14 @@ class SlamPipeline {
   void reject(RejectReason reason, const std::string& detail);
 
   const bool sequential_;
+  const int mapping_nice_;
   std::shared_ptr<KeyframeMapStore> store_;
   IdAllocator<SampleId> sample_ids_;
   IdAllocator<LandmarkId> landmark_ids_;
   BoundedQueue<TracedFrame> input_;
   BoundedQueue<TrackingResult> results_;
   BoundedQueue<MapChange> keyframes_;
+  std::atomic<bool> mapping_busy_{false};  // mapping is working on a batch (read by the keyframe decision)
   std::unique_ptr<Tracker> tracker_;
   std::unique_ptr<LocalMapper> mapper_;
   std::thread tracking_thread_, mapping_thread_;

@@ -51,11 +51,12 @@ void printSummary(const DatasetRunResult& run, const nlohmann::json& timings) {
   const auto& per_keyframe = mapping["keyframe_ms"];
   const auto& counts = mapping["counts"];
   std::printf(
-      "mapping: %zu keyframes, %.1f ms mean (p50 %.1f, p99 %.1f); local BA %d times (%d interrupted), "
-      "median %.1f ms\n",
+      "mapping: %zu keyframes, %.1f ms mean (p50 %.1f, p99 %.1f; CPU %.1f ms mean); local BA %d times "
+      "(%d interrupted), median %.1f ms\n",
       counts["keyframes"].get<std::size_t>(), per_keyframe["mean_ms"].get<double>(),
       per_keyframe["p50_ms"].get<double>(), per_keyframe["p99_ms"].get<double>(),
-      counts.value("bundle_adjustments", 0), counts.value("bundle_adjustments_interrupted", 0),
+      mapping["keyframe_cpu_ms"]["mean_ms"].get<double>(), counts.value("bundle_adjustments", 0),
+      counts.value("bundle_adjustments_interrupted", 0),
       mapping["bundle_adjustment_ms"]["p50_ms"].get<double>());
   std::printf(
       "  landmarks: %d triangulated, %d fused, %d observations added, %d culled; %d keyframes culled\n",

@@ -92,11 +92,13 @@ TrackingSettings TrackingSettings::fromParameters(Parameters& p) {
 
 Tracker::Tracker(TrackingSlots slots, TrackingSettings settings, const CameraCalibration& calibration,
                  const MapStore& map, BoundedQueue<MapChange>& keyframe_queue,
-                 IdAllocator<SampleId>& sample_ids, IdAllocator<LandmarkId>& landmark_ids)
+                 IdAllocator<SampleId>& sample_ids, IdAllocator<LandmarkId>& landmark_ids,
+                 const std::atomic<bool>& mapping_busy)
     : slots_(std::move(slots)),
       settings_(settings),
       map_(map),
       keyframe_queue_(keyframe_queue),
+      mapping_busy_(mapping_busy),
       sample_ids_(sample_ids),
       landmark_ids_(landmark_ids) {
   if (const auto* rgbd = std::get_if<RgbdCamera>(&calibration)) {
@@ -382,7 +384,7 @@ void Tracker::decideKeyframe(FrameState& frame, TrackingResult& result, int inli
   KeyframeDecisionInput input;
   input.frames_since_keyframe = frames_since_keyframe_;
   input.tracked_landmarks = inliers;
-  input.mapping_idle = keyframe_queue_.depth() == 0;
+  input.mapping_idle = keyframe_queue_.depth() == 0 && !mapping_busy_.load(std::memory_order_relaxed);
   const auto reference = map.keyframe(reference_keyframe_);
   if (!reference) return;  // our last keyframe is still on its way into the map: decide once it is there
   for (const LandmarkId id : *reference->landmarks) {

@@ -75,7 +75,7 @@ class Tracker {
  public:
   Tracker(TrackingSlots slots, TrackingSettings settings, const CameraCalibration& calibration,
           const MapStore& map, BoundedQueue<MapChange>& keyframe_queue, IdAllocator<SampleId>& sample_ids,
-          IdAllocator<LandmarkId>& landmark_ids);
+          IdAllocator<LandmarkId>& landmark_ids, const std::atomic<bool>& mapping_busy);
 
   TrackingResult track(TracedFrame frame);
 
@@ -112,6 +112,9 @@ class Tracker {
   TrackingSettings settings_;
   const MapStore& map_;
   BoundedQueue<MapChange>& keyframe_queue_;
+  // Set while the mapping group works on a keyframe: as in ORB-SLAM2, a keyframe that is merely useful
+  // waits until mapping is idle, so a busy mapper is sent fewer keyframes instead of a growing backlog.
+  const std::atomic<bool>& mapping_busy_;
   IdAllocator<SampleId>& sample_ids_;
   IdAllocator<LandmarkId>& landmark_ids_;
 
