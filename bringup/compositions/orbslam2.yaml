@@ -33,4 +33,4 @@ mapping:
     fusion_neighbours: 10
     fusion_second_neighbours: 5
     local_window_keyframes: 15    # the new keyframe and its 15 strongest covisible ones are adjusted
-    thread_nice: 10               # tracking gets the CPU first when cores are short
+    thread_priority: idle         # SCHED_IDLE: tracking gets the CPU first when cores are short

@@ -91,8 +91,9 @@ MappingSettings MappingSettings::fromParameters(Parameters& p) {
       p.get<int>("fusion_second_neighbours", s.fusion_second_neighbours, non_negative, "non-negative");
   s.local_window_keyframes =
       p.get<int>("local_window_keyframes", s.local_window_keyframes, non_negative, "non-negative");
-  s.thread_nice = p.get<int>(
-      "thread_nice", s.thread_nice, [](const int& v) { return v >= 0 && v <= 19; }, "in 0..19");
+  s.thread_priority = p.get<std::string>(
+      "thread_priority", s.thread_priority,
+      [](const std::string& v) { return v == "idle" || v == "low" || v == "normal"; }, "idle, low or normal");
   s.close_depth_baselines = p.get<double>(
       "close_depth_baselines", s.close_depth_baselines, [](const double& v) { return v > 0; }, "positive");
   return s;

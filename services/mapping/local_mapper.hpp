@@ -18,6 +18,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <string>
 #include <vector>
 
 #include "components/mapping/mapping_inputs.hpp"
@@ -58,9 +59,12 @@ struct MappingSettings {
   // (0: all, as ORB-SLAM2). A long stay in one room makes every keyframe covisible with every other, and
   // the window then grows until BA can never finish between keyframes.
   int local_window_keyframes = 15;
-  // Niceness of the mapping thread (0-19): on a machine with fewer cores than busy threads, tracking (the
-  // latency that matters) gets the CPU first; mapping catches up when tracking waits for the next frame.
-  int thread_nice = 10;
+  // Scheduling of the mapping thread, so that on a machine with fewer cores than busy threads tracking (the
+  // latency that matters) gets the CPU first and mapping catches up while tracking waits for a frame:
+  // "idle" (SCHED_IDLE: it runs only on otherwise idle cores, and a waking tracker preempts it at once),
+  // "low" (nice 10) or "normal". Measured on 2 cores: tracking p99 19.7 ms idle, 23-30 ms low, 21 ms with
+  // no mapping at all (synthetic loop at 30 Hz).
+  std::string thread_priority = "idle";
 
   static MappingSettings fromParameters(Parameters& parameters);
 };

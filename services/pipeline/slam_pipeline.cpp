@@ -3,6 +3,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <sched.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -13,13 +14,19 @@ namespace modslam {
 namespace {
 using namespace std::chrono_literals;
 
-// Linux gives each thread its own nice value (setpriority on the thread id); failing is harmless, so it is
-// only logged.
-void lowerThisThreadsPriority(int nice) {
-  if (nice <= 0) return;
-  if (::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), nice) != 0)
+// Linux schedules each thread on its own (sched_setscheduler and setpriority on the thread id); neither
+// lowering needs privileges, and failing is harmless, so it is only logged.
+void lowerThisThreadsPriority(const std::string& priority) {
+  int failed = 0;
+  if (priority == "idle") {
+    const sched_param param{};
+    failed = ::sched_setscheduler(0, SCHED_IDLE, &param);
+  } else if (priority == "low") {
+    failed = ::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), 10);
+  }
+  if (failed != 0)
     log::get("pipeline")
-        ->warn("could not lower the mapping thread's priority to nice {}: {}", nice, std::strerror(errno));
+        ->warn("could not give the mapping thread priority '{}': {}", priority, std::strerror(errno));
 }
 }  // namespace
 
@@ -61,7 +68,7 @@ SlamPipeline::SlamPipeline(Composition& composition, const ComponentRegistry& re
                            const CameraCalibration& calibration, const Configuration& c,
                            MappingSlots mapping_slots)
     : sequential_(c.sequential),
-      mapping_nice_(c.mapping.thread_nice),
+      mapping_priority_(c.mapping.thread_priority),
       store_(mapping_slots.store),
       input_(c.options.input_capacity, c.options.input_policy),
       results_(c.options.result_capacity, c.options.result_policy),
@@ -83,7 +90,7 @@ void SlamPipeline::start() {
   if (sequential_) return;
   // The mapping thread becomes the store's only writer.
   mapping_thread_ = std::thread([this] {
-    lowerThisThreadsPriority(mapping_nice_);
+    lowerThisThreadsPriority(mapping_priority_);
     mappingLoop();
   });
   tracking_thread_ = std::thread([this] { trackingLoop(); });

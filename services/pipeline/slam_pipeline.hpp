@@ -115,7 +115,7 @@ class SlamPipeline {
   void reject(RejectReason reason, const std::string& detail);
 
   const bool sequential_;
-  const int mapping_nice_;
+  const std::string mapping_priority_;
   std::shared_ptr<KeyframeMapStore> store_;
   IdAllocator<SampleId> sample_ids_;
   IdAllocator<LandmarkId> landmark_ids_;
