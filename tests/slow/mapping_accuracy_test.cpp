@@ -77,7 +77,7 @@ TEST_P(MappingAccuracy, LocalMappingCutsTheAteByAtLeastThirtyPercent) {
   const MappedRun tracking_only = runSequential(*dataset, config, true);
   const MappedRun mapped = runSequential(*dataset, config, false);
   std::printf(
-      "%s rgbd: ATE %.3f cm tracking only (%zu keyframes), %.3f cm with mapping (%zu keyframes, %zu "
+      "%s rgbd, noise 3: ATE %.3f cm tracking only (%zu keyframes), %.3f cm with mapping (%zu keyframes, %zu "
       "map points)\n",
       GetParam(), 100 * tracking_only.ate_m, tracking_only.run.keyframes.size(), 100 * mapped.ate_m,
       mapped.run.keyframes.size(), mapped.run.map->value.points.size());
