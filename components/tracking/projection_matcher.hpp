@@ -15,6 +15,7 @@
 #include "components/features/feature_grid.hpp"
 #include "core/camera/pinhole_camera.hpp"
 #include "core/composition/component_registry.hpp"
+#include "core/entities/landmark.hpp"
 #include "core/roles/roles.hpp"
 
 namespace modslam {
@@ -29,6 +30,19 @@ struct ProjectionCandidate {
   double min_distance = 0;
   Eigen::Vector3d viewing_direction = Eigen::Vector3d::Zero();  // zero when unknown
 };
+
+// A map landmark as a candidate (no previous-frame octave or angle); it points into the landmark's
+// descriptor, so the landmark must outlive the match call.
+inline ProjectionCandidate projectionCandidate(const Landmark& lm) {
+  ProjectionCandidate c;
+  c.landmark = lm.id;
+  c.position_world = lm.position_world;
+  c.descriptor = lm.descriptor.ptr<std::uint8_t>(0);
+  c.max_distance = lm.max_distance;
+  c.min_distance = lm.min_distance;
+  c.viewing_direction = lm.mean_viewing_direction;
+  return c;
+}
 
 struct ProjectionMatchInput {
   const FeatureSet* features = nullptr;

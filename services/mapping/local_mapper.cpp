@@ -31,17 +31,6 @@ class Stopwatch {
   std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
 };
 
-ProjectionCandidate candidateFrom(const Landmark& lm) {
-  ProjectionCandidate c;
-  c.landmark = lm.id;
-  c.position_world = lm.position_world;
-  c.descriptor = lm.descriptor.ptr<std::uint8_t>(0);
-  c.max_distance = lm.max_distance;
-  c.min_distance = lm.min_distance;
-  c.viewing_direction = lm.mean_viewing_direction;
-  return c;
-}
-
 bool observes(const MapPoint& point, SampleId keyframe) {
   return std::any_of(point.observations.begin(), point.observations.end(),
                      [&](const C5LandmarkSample& o) { return o.sample == keyframe; });
@@ -322,7 +311,7 @@ void LocalMapper::fuse(SampleId id, KeyframeMappingReport& report) {
       if (!target) continue;
       std::vector<ProjectionCandidate> candidates;
       for (const MapPoint* point : own)
-        if (!observes(*point, target_id)) candidates.push_back(candidateFrom(point->landmark));
+        if (!observes(*point, target_id)) candidates.push_back(projectionCandidate(point->landmark));
       fuse_into(map, *target, candidates, change);
     }
     if (!change.empty()) apply(change);
@@ -339,7 +328,7 @@ void LocalMapper::fuse(SampleId id, KeyframeMappingReport& report) {
       for (const LandmarkId lid : *target->landmarks)
         if (const MapPoint* point = map.points.find(lid))
           if (seen.insert(lid).second && !observes(*point, id))
-            candidates.push_back(candidateFrom(point->landmark));
+            candidates.push_back(projectionCandidate(point->landmark));
   MapChange change;
   fuse_into(map, *keyframe, candidates, change);
   if (!change.empty()) apply(change);

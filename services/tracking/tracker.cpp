@@ -24,17 +24,6 @@ bool inFrustum(const Landmark& lm, const SE3& T_camera_world, const Eigen::Vecto
   return ray.dot(lm.mean_viewing_direction) >= 0.5 * distance;
 }
 
-ProjectionCandidate candidateFrom(const Landmark& lm) {
-  ProjectionCandidate c;
-  c.landmark = lm.id;
-  c.position_world = lm.position_world;
-  c.descriptor = lm.descriptor.ptr<std::uint8_t>(0);
-  c.max_distance = lm.max_distance;
-  c.min_distance = lm.min_distance;
-  c.viewing_direction = lm.mean_viewing_direction;
-  return c;
-}
-
 std::string checkImage(const cv::Mat& image, const PinholeCamera& camera, const char* what) {
   if (image.empty()) return std::string(what) + " image is empty";
   if (image.cols != camera.width() || image.rows != camera.height())
@@ -193,7 +182,7 @@ bool Tracker::trackLastFrame(FrameState& frame, const SE3& predicted) {
   for (FeatureIndex i = 0; i < last_->landmarks.size(); ++i) {
     const Landmark* lm = last_->landmarks[i].valid() ? findLandmark(last_->landmarks[i]) : nullptr;
     if (!lm) continue;
-    ProjectionCandidate c = candidateFrom(*lm);
+    ProjectionCandidate c = projectionCandidate(*lm);
     c.previous_octave = last_->features->keypoints[i].octave;
     c.previous_angle_deg = last_->features->keypoints[i].angle_deg;
     candidates.push_back(c);
@@ -260,7 +249,7 @@ int Tracker::trackLocalMap(FrameState& frame, float radius, int& match_count,
     local_mark_[lm.id.value] = frame_counter_;
     if (!inFrustum(lm, T_camera_world, centre, camera_)) return;
     statistics_.addVisible(lm.id);
-    candidates.push_back(candidateFrom(lm));
+    candidates.push_back(projectionCandidate(lm));
   };
   for (const SampleId id : local) {
     const auto keyframe = map.keyframe(id);
