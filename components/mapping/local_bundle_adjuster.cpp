@@ -108,6 +108,7 @@ void validate(const LocalBundleAdjuster::Options& o, const ConfigKeyPath& key_pa
   if (o.second_iterations < 0) fail("second_iterations", "an integer >= 0");
   if (!(o.chi2_mono > 0)) fail("chi2_mono", "a positive number");
   if (!(o.chi2_stereo > 0)) fail("chi2_stereo", "a positive number");
+  if (!(o.function_tolerance > 0) || !(o.function_tolerance < 1)) fail("function_tolerance", "in (0, 1)");
   if (o.max_threads < 1) fail("max_threads", "an integer >= 1");
   if (o.linear_solver != "sparse_schur" && o.linear_solver != "dense_schur")
     fail("linear_solver", "sparse_schur or dense_schur");
@@ -120,6 +121,7 @@ LocalBundleAdjuster::Options readOptions(Parameters& p) {
   o.chi2_mono = p.get<double>("chi2_mono", o.chi2_mono);
   o.chi2_stereo = p.get<double>("chi2_stereo", o.chi2_stereo);
   o.max_threads = p.get<int>("max_threads", o.max_threads);
+  o.function_tolerance = p.get<double>("function_tolerance", o.function_tolerance);
   o.linear_solver = p.get<std::string>("linear_solver", o.linear_solver);
   validate(o, [&](const std::string& key) { return p.keyPath(key); });
   return o;
@@ -233,6 +235,8 @@ MapEstimate LocalBundleAdjuster::optimise(const LocalBundleAdjustmentInput& inpu
   problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   // Dropping the first pass's outliers removes many residual blocks; without this each removal is linear.
   problem_options.enable_fast_removal = true;
+  // optimise() validated every id and builds each block once; Ceres's own checks cost 7% of a 7-Scenes BA.
+  problem_options.disable_all_safety_checks = true;
   problem_options.context = ws.context.get();
   ceres::Problem problem(problem_options);
   // The thresholds double as Huber deltas: a residual becomes "robust" exactly where it would be an outlier.
@@ -283,6 +287,7 @@ MapEstimate LocalBundleAdjuster::optimise(const LocalBundleAdjustmentInput& inpu
   solver_options.logging_type = ceres::SILENT;
   solver_options.minimizer_progress_to_stdout = false;
   solver_options.callbacks.push_back(&abort_callback);
+  solver_options.function_tolerance = options_.function_tolerance;
   const auto solve = [&](int iterations, ceres::Solver::Summary* summary) {
     // Landmarks are eliminated first: their blocks are 3x3 and independent given the poses, so the reduced
     // camera system is only 6 x (non-fixed keyframes) wide. Ceres trims the ordering of blocks it removes
