@@ -94,7 +94,7 @@ LocalMapper::LocalMapper(MappingSlots slots, MappingSettings settings, MappingCa
 
 std::vector<KeyframeMappingReport> LocalMapper::reports() const {
   std::lock_guard lock(reports_mutex_);
-  return reports_;
+  return {reports_.begin(), reports_.end()};
 }
 
 void LocalMapper::process(const MapChange& change, const std::function<bool()>& keyframe_waiting) {
@@ -139,6 +139,7 @@ void LocalMapper::process(const MapChange& change, const std::function<bool()>& 
       report.keyframes_culled);
   std::lock_guard lock(reports_mutex_);
   reports_.push_back(report);
+  if (reports_.size() > kReportHistory) reports_.pop_front();
 }
 
 void LocalMapper::cullLandmarks(SampleId keyframe, KeyframeMappingReport& report) {

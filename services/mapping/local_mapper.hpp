@@ -15,6 +15,7 @@
 #pragma once
 
 #include <atomic>
+#include <deque>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -103,6 +104,9 @@ class LocalMapper {
   // returns with what it has. Call it after pushing the keyframe.
   void interrupt() { interrupt_.store(true); }
 
+  // The reports of the most recent kReportHistory keyframes, oldest first (a service runs for days; a
+  // recorded sequence has a few hundred keyframes).
+  static constexpr std::size_t kReportHistory = 20000;
   std::vector<KeyframeMappingReport> reports() const;
 
  private:
@@ -123,7 +127,7 @@ class LocalMapper {
   Created created_;  // landmarks created since the last culling, for the landmark culler's watch list
 
   mutable std::mutex reports_mutex_;
-  std::vector<KeyframeMappingReport> reports_;
+  std::deque<KeyframeMappingReport> reports_;
 };
 
 }  // namespace modslam
