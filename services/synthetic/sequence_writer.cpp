@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <exception>
 #include <fstream>
@@ -38,9 +39,20 @@ cv::RNG noiseRng(const SequenceOptions& options, std::size_t frame, NoiseStream 
   return cv::RNG(mixSeed(options.seed, 4 * static_cast<std::uint64_t>(frame) + stream));
 }
 
+// Encoding is serialised: ThreadSanitizer reports a race inside libopencv_imgcodecs 4.6 between two
+// concurrent imwrite calls (a string both touch), and ray casting, not PNG encoding, is what the render
+// threads are for.
 void writeImage(const fs::path& path, const cv::Mat& image) {
-  if (!cv::imwrite(path.string(), image, kPngParameters))
-    throw std::runtime_error(path.string() + ": cannot write image");
+  static std::mutex encoder_mutex;
+  std::vector<std::uint8_t> png;
+  {
+    const std::lock_guard lock(encoder_mutex);
+    if (!cv::imencode(".png", image, png, kPngParameters))
+      throw std::runtime_error(path.string() + ": cannot encode image");
+  }
+  std::ofstream out(path, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
+  if (!out) throw std::runtime_error(path.string() + ": cannot write image");
 }
 
 // Writes a text file in one go so that a failure anywhere (disk full, bad path) is reported with its name.
