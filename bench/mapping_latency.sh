@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Mapping group on this machine: each sequence runs twice with the same composition, with local mapping and
-# as the tracking-only baseline (--insertion-only-mapping), and the table compares tracking-step latency,
+# as the tracking-only baseline (--insertion-only-mapping), both without loop closing, and the table compares tracking-step latency,
 # ATE, map size and mapping time per keyframe (local BA separately). Frames are paced at the recorded rate
 # (--realtime), as a live camera delivers them, so tracking and mapping share the cores the way they do in
 # the service; the tracking p99 ratio is the non-blocking figure of issue 5. Run on an otherwise idle machine.
@@ -33,7 +33,7 @@ for run in "${runs[@]}"; do
   IFS='|' read -r name config dataset <<<"$run"
   for repeat in $(seq 1 "$repeats"); do
     for mode in tracking_only mapping; do
-      flag=""; [ $mode = tracking_only ] && flag=--insertion-only-mapping
+      flag=--no-loop-closing; [ $mode = tracking_only ] && flag="--insertion-only-mapping --no-loop-closing"
       "$bin/modslam_run" --config "$config" --dataset "$dataset" --out "$out/$name.$mode.$repeat" $pace $flag \
         --log-level warn >"$out/$name.$mode.$repeat.log"
     done

@@ -3,12 +3,18 @@
 #include "components/features/orb_extractor.hpp"
 #include "components/features/rgbd_depth_association.hpp"
 #include "components/features/stereo_depth_association.hpp"
+#include "components/loop_closing/essential_graph_optimizer.hpp"
+#include "components/loop_closing/rigid_loop_verifier.hpp"
 #include "components/mapping/epipolar_matcher.hpp"
 #include "components/mapping/keyframe_culler.hpp"
 #include "components/mapping/landmark_culler.hpp"
 #include "components/mapping/landmark_fuser.hpp"
 #include "components/mapping/landmark_triangulator.hpp"
 #include "components/mapping/local_bundle_adjuster.hpp"
+#include "components/place_recognition/hierarchical_vocabulary.hpp"
+#include "components/place_recognition/incremental_vocabulary.hpp"
+#include "components/place_recognition/keyframe_database.hpp"
+#include "components/place_recognition/loop_detector.hpp"
 #include "components/storage/keyframe_map_store.hpp"
 #include "components/tracking/depth_landmark_creator.hpp"
 #include "components/tracking/keyframe_decider.hpp"
@@ -24,6 +30,8 @@ void registerBuiltinComponents(ComponentRegistry& registry) {
   OrbExtractor::registerWith(registry);
   RgbdDepthAssociation::registerWith(registry);
   StereoDepthAssociation::registerWith(registry);
+  HierarchicalVocabulary::registerWith(registry);
+  IncrementalVocabulary::registerWith(registry);
   // X
   MotionModel::registerWith(registry);
   PoseOptimizer::registerWith(registry);
@@ -34,8 +42,12 @@ void registerBuiltinComponents(ComponentRegistry& registry) {
   ProjectionMatcher::registerWith(registry);
   EpipolarMatcher::registerWith(registry);
   LandmarkFuser::registerWith(registry);
+  KeyframeDatabase::registerWith(registry);
+  LoopDetector::registerWith(registry);
+  RigidLoopVerifier::registerWith(registry);
   // OE
   LocalBundleAdjuster::registerWith(registry);
+  EssentialGraphOptimizer::registerWith(registry);
   // DM
   KeyframeDecider::registerWith(registry);
   LandmarkCuller::registerWith(registry);

@@ -1,4 +1,4 @@
-# ORB-SLAM2-style composition: tracking and mapping groups (loop closing follows, issue 6).
+# ORB-SLAM2-style composition: tracking, mapping and loop-closing groups.
 # Camera configs in bringup/config/ extend this file and add their `camera` section.
 composition: orbslam2
 
@@ -34,3 +34,21 @@ mapping:
     fusion_second_neighbours: 5
     local_window_keyframes: 15    # the new keyframe and its 15 strongest covisible ones are adjusted
     thread_priority: idle         # SCHED_IDLE: tracking gets the CPU first when cores are short
+
+# One thread, per keyframe mapping has finished: visual words, database lookup, loop hypotheses; for a
+# consistent hypothesis: geometric verification, loop fusion and the essential graph, sent to mapping as one
+# correction batch; once it is in the map, a bundle adjustment of the whole map, sent the same way. The incremental vocabulary needs no file; to use a trained one instead:
+#   vocabulary: {component: dbow2_vocabulary, params: {file: /path/to/ORBvoc.txt}}
+loop_closing:
+  vocabulary: {component: incremental_vocabulary}
+  database: {component: inverted_index_keyframe_database}
+  detector: {component: covisibility_consistent_loop_detector, params: {min_consistency: 3}}
+  verifier: {component: rigid_loop_verifier}
+  fuser: {component: projection_fuser}
+  graph_optimizer: {component: ceres_essential_graph_optimizer, params: {min_covisibility_weight: 100}}
+  global_bundle_adjuster: {component: ceres_local_bundle_adjuster, params: {first_iterations: 10,
+                                                                           second_iterations: 10}}
+  settings:
+    min_map_keyframes: 10
+    min_keyframes_between_loops: 10
+    thread_priority: idle

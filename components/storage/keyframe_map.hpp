@@ -5,6 +5,8 @@
 #pragma once
 
 #include <memory>
+#include <optional>
+#include <unordered_map>
 #include <vector>
 
 #include "core/concurrency/persistent_table.hpp"
@@ -35,14 +37,43 @@ struct MapPoint {
   std::vector<C5LandmarkSample> observations;  // C5 from the landmark side
 };
 
+// A keyframe culled from the map, remembered relative to the parent it had then (ORB-SLAM2 keeps the same
+// for bad keyframes), so the frames tracked against it can still be re-expressed in the final map.
+struct RetiredKeyframe {
+  SampleId parent;
+  SE3 T_parent_keyframe;
+};
+
+struct KeyframeMap;
+
+// What one loop correction did to each keyframe: T_world_camera' = delta * T_world_camera.
+struct LoopCorrectionRecord {
+  std::uint64_t epoch = 0;
+  std::unordered_map<SampleId, SE3> deltas;
+  // The correction of `keyframe`, or of its nearest recorded ancestor in `map`'s spanning tree; identity
+  // when none is recorded.
+  SE3 deltaOf(SampleId keyframe, const KeyframeMap& map) const;
+};
+
 struct KeyframeMap {
   PersistentTable<SampleId, Keyframe> keyframes;
   PersistentTable<LandmarkId, MapPoint> points;
   SampleId newest_keyframe;
+  // Counts loop corrections; the records of the most recent ones (oldest first) let readers that hold state
+  // from before a correction (the tracker's last pose, keyframes in flight) move it along.
+  std::uint64_t correction_epoch = 0;
+  std::vector<std::shared_ptr<const LoopCorrectionRecord>> corrections;
+  static constexpr std::size_t kKeptCorrections = 8;
+
+  PersistentTable<SampleId, RetiredKeyframe> retired;
 
   std::shared_ptr<const Keyframe> keyframe(SampleId id) const { return keyframes.get(id); }
   std::shared_ptr<const MapPoint> point(LandmarkId id) const { return points.get(id); }
 };
+
+// T_world_camera of a keyframe in this version; a retired one through its parent chain. nullopt for an id
+// the map never held.
+std::optional<SE3> keyframePose(const KeyframeMap& map, SampleId id);
 
 // What differs between two map versions, in id order. "changed" means added or modified (a new value
 // object: the store copies whatever it edits); "removed" means present in the older version only.

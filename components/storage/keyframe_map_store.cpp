@@ -1,6 +1,7 @@
 #include "components/storage/keyframe_map_store.hpp"
 
 #include <algorithm>
+#include <optional>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -272,10 +273,14 @@ void removeLandmark(MapBatch& batch, LandmarkId id) {
 
 // Removes a keyframe that has a parent and hands its children to other keyframes as ORB-SLAM2's
 // KeyFrame::SetBadFlag does. `lost_neighbours` collects its covisible keyframes, whose edges to it go.
-void removeKeyframe(MapBatch& batch, SampleId id, std::unordered_set<SampleId>& lost_neighbours) {
+void removeKeyframe(MapBatch& batch, SampleId id, std::unordered_set<SampleId>& lost_neighbours,
+                    std::vector<std::pair<SampleId, RetiredKeyframe>>& retired) {
   const Keyframe* found = batch.keyframe(id);
   if (!found || !found->parent.valid() || !batch.keyframe(found->parent)) return;
   const Keyframe removed = *found;
+  retired.emplace_back(
+      id, RetiredKeyframe{removed.parent, batch.keyframe(removed.parent)->sample.T_world_camera.inverse() *
+                                              removed.sample.T_world_camera});
   for (const auto& edge : removed.covisible)
     lost_neighbours.insert(edge.id);
   for (const LandmarkId landmark : *removed.landmarks) {
@@ -485,6 +490,87 @@ void updateCovisibility(MapBatch& batch, const std::unordered_set<SampleId>& los
 
 }  // namespace
 
+namespace {
+
+// A keyframe built against a map from before one or more loop corrections: its pose and the landmarks it
+// creates are moved by what each correction did to the keyframe it shares most landmarks with (the parent
+// it is about to get), and that motion is recorded so its own children can follow it. `map` is edited only
+// in its correction records.
+KeyframeInsertion catchUp(const KeyframeInsertion& built, KeyframeMap& map) {
+  KeyframeInsertion moved = built;
+  std::unordered_map<SampleId, int> shared;
+  for (const auto& match : built.observed)
+    if (const MapPoint* point = map.points.find(match.landmark))
+      for (const auto& observation : point->observations)
+        ++shared[observation.sample];
+  SampleId partner;
+  int most = 0;
+  for (const auto& [id, count] : shared)
+    if (count > most || (count == most && id < partner)) partner = id, most = count;
+  for (auto& record : map.corrections) {
+    if (record->epoch <= built.correction_epoch) continue;
+    const SE3 delta = record->deltaOf(partner, map);
+    moved.sample.T_world_camera = delta * moved.sample.T_world_camera;
+    for (NewLandmark& created : moved.created)
+      created.landmark.position_world = delta * created.landmark.position_world;
+    auto extended = std::make_shared<LoopCorrectionRecord>(*record);
+    extended->deltas[built.sample.id] = delta;
+    record = std::move(extended);
+  }
+  return moved;
+}
+
+// The batch's keyframe poses and landmark positions are a correction computed on an earlier version: every
+// keyframe and landmark it does not name moves rigidly with the keyframe it hangs from (spanning-tree
+// parent; reference keyframe), and the correction is recorded as a new epoch.
+void applyLoopCorrection(MapBatch& batch, KeyframeMap& next, const MapChange& change) {
+  auto record = std::make_shared<LoopCorrectionRecord>();
+  record->epoch = next.correction_epoch + 1;
+  for (const auto& pose : change.keyframe_poses)
+    if (const Keyframe* k = batch.keyframe(pose.keyframe))
+      record->deltas[pose.keyframe] = pose.T_world_camera * k->sample.T_world_camera.inverse();
+  // Parent chains are read from the version before this batch (a correction batch inserts no keyframes).
+  std::vector<std::pair<SampleId, SE3>> unnamed;
+  next.keyframes.forEach([&](const auto& keyframe) {
+    const SampleId id = keyframe->sample.id;
+    if (!record->deltas.count(id)) unnamed.emplace_back(id, record->deltaOf(id, next));
+  });
+  for (const auto& [id, delta] : unnamed)
+    record->deltas.emplace(id, delta);
+  for (const auto& [id, delta] : record->deltas)
+    if (batch.keyframe(id)) {
+      SE3& pose = batch.editKeyframe(id).sample.T_world_camera;
+      pose = delta * pose;
+    }
+  std::unordered_set<LandmarkId> named;
+  for (const auto& position : change.landmark_positions)
+    if (batch.point(position.landmark)) {
+      named.insert(position.landmark);
+      batch.movePoint(position.landmark).landmark.position_world = position.position_world;
+    }
+  std::vector<std::pair<LandmarkId, SE3>> moved;
+  next.points.forEach([&](const auto& value) {
+    const MapPoint& point = *value;
+    const LandmarkId id = point.landmark.id;
+    if (named.count(id) || point.observations.empty()) return;
+    const SampleId anchor = next.keyframes.contains(point.landmark.reference_sample)
+                                ? point.landmark.reference_sample
+                                : point.observations.front().sample;
+    moved.emplace_back(id, record->deltaOf(anchor, next));
+  });
+  for (const auto& [id, delta] : moved)
+    if (batch.point(id)) {
+      Eigen::Vector3d& position = batch.movePoint(id).landmark.position_world;
+      position = delta * position;
+    }
+  next.correction_epoch = record->epoch;
+  next.corrections.push_back(std::move(record));
+  if (next.corrections.size() > KeyframeMap::kKeptCorrections)
+    next.corrections.erase(next.corrections.begin());
+}
+
+}  // namespace
+
 KeyframeMapStore::KeyframeMapStore(const Options& options) : options_(options) {}
 
 KeyframeMapStore::KeyframeMapStore(Parameters& p)
@@ -496,7 +582,10 @@ void KeyframeMapStore::apply(const MapChange& change) {
   KeyframeMap next = base->value;
   MapBatch batch(next);
 
-  for (const KeyframeInsertion& insertion : change.insertions) {
+  for (const KeyframeInsertion& built : change.insertions) {
+    std::optional<KeyframeInsertion> moved;
+    if (built.correction_epoch < next.correction_epoch) moved = catchUp(built, next);
+    const KeyframeInsertion& insertion = moved ? *moved : built;
     insertKeyframe(batch, insertion);
     const SampleId id = insertion.sample.id;
     if (batch.keyframe(id) && (!next.newest_keyframe.valid() || next.newest_keyframe < id))
@@ -520,14 +609,25 @@ void KeyframeMapStore::apply(const MapChange& change) {
   for (const LandmarkId id : change.removed_landmarks)
     removeLandmark(batch, id);
   std::unordered_set<SampleId> lost_neighbours;
+  std::vector<std::pair<SampleId, RetiredKeyframe>> retired;
   for (const SampleId id : change.removed_keyframes)
-    removeKeyframe(batch, id, lost_neighbours);
-  for (const auto& pose : change.keyframe_poses)
-    if (batch.keyframe(pose.keyframe))
-      batch.editKeyframe(pose.keyframe).sample.T_world_camera = pose.T_world_camera;
-  for (const auto& position : change.landmark_positions)
-    if (batch.point(position.landmark))
-      batch.movePoint(position.landmark).landmark.position_world = position.position_world;
+    removeKeyframe(batch, id, lost_neighbours, retired);
+  if (!retired.empty()) {
+    PersistentTable<SampleId, RetiredKeyframe>::Editor editor(next.retired);
+    for (auto& [id, entry] : retired)
+      editor.set(id, std::make_shared<const RetiredKeyframe>(entry));
+    next.retired = std::move(editor).commit();
+  }
+  if (change.loop_correction) {
+    applyLoopCorrection(batch, next, change);
+  } else {
+    for (const auto& pose : change.keyframe_poses)
+      if (batch.keyframe(pose.keyframe))
+        batch.editKeyframe(pose.keyframe).sample.T_world_camera = pose.T_world_camera;
+    for (const auto& position : change.landmark_positions)
+      if (batch.point(position.landmark))
+        batch.movePoint(position.landmark).landmark.position_world = position.position_world;
+  }
 
   for (const auto& [id, observations_changed] : batch.refresh()) {
     const MapPoint* point = batch.point(id);

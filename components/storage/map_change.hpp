@@ -20,6 +20,10 @@ struct KeyframeInsertion {
   Sample sample;                            // pose and features of the new keyframe
   std::vector<C2FeatureLandmark> observed;  // its features matched to landmarks already in the map
   std::vector<NewLandmark> created;         // landmarks created from its features (depth or stereo)
+  // KeyframeMap::correction_epoch of the map version it was built against. A keyframe built before a loop
+  // correction that lands after it is moved by the correction of its spanning-tree parent, with the
+  // landmarks it creates, so it joins the corrected map where it belongs.
+  std::uint64_t correction_epoch = 0;
 };
 
 // Tracking's observation statistics for one landmark since the last report: predicted visible vs matched.
@@ -66,6 +70,11 @@ struct MapChange {
   std::vector<SampleId> removed_keyframes;  // never the first keyframe of the map (the root); skipped if so
   std::vector<KeyframePoseUpdate> keyframe_poses;
   std::vector<LandmarkPositionUpdate> landmark_positions;
+  // keyframe_poses and landmark_positions are a loop correction computed on an earlier version: the store
+  // starts a new correction epoch, records every keyframe's correction, moves each keyframe the batch does
+  // not name (newer than that version) with its spanning-tree parent and each landmark it does not name with
+  // its reference keyframe.
+  bool loop_correction = false;
 
   bool empty() const {
     return insertions.empty() && statistics.empty() && added_landmarks.empty() &&

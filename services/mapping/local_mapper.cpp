@@ -1,35 +1,16 @@
 #include "services/mapping/local_mapper.hpp"
 
 #include <algorithm>
-#include <chrono>
-#include <ctime>
 #include <unordered_map>
 #include <unordered_set>
 
 #include "core/logging/log.hpp"
+#include "core/timing/stopwatch.hpp"
+#include "services/mapping/adjustment_problem.hpp"
 
 namespace modslam {
 
 namespace {
-
-double threadCpuMs() {
-  timespec now{};
-  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &now);
-  return 1e3 * double(now.tv_sec) + 1e-6 * double(now.tv_nsec);
-}
-
-class Stopwatch {
- public:
-  double lapMs() {
-    const auto now = std::chrono::steady_clock::now();
-    const double ms = std::chrono::duration<double, std::milli>(now - last_).count();
-    last_ = now;
-    return ms;
-  }
-
- private:
-  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
-};
 
 bool observes(const MapPoint& point, SampleId keyframe) {
   return std::any_of(point.observations.begin(), point.observations.end(),
@@ -344,71 +325,26 @@ void LocalMapper::adjustLocalWindow(SampleId id, KeyframeMappingReport& report) 
 
   // The window: the new keyframe and every keyframe covisible with it; their landmarks; and, fixed, every
   // other keyframe observing those landmarks. The root stays fixed: it anchors the map's gauge.
-  std::unordered_map<SampleId, std::shared_ptr<const Keyframe>> window;
-  window.emplace(id, keyframe);
+  std::vector<SampleId> window{id};
   for (const CovisibleKeyframe& c : keyframe->covisible) {
     if (settings_.local_window_keyframes > 0 && int(window.size()) > settings_.local_window_keyframes) break;
-    if (auto neighbour = map.keyframe(c.id)) window.emplace(c.id, std::move(neighbour));
+    if (map.keyframes.contains(c.id)) window.push_back(c.id);
   }
-  std::vector<LandmarkId> landmarks;
-  std::unordered_set<LandmarkId> in_window;
-  for (const auto& [kid, kf] : window)
-    for (const LandmarkId lid : *kf->landmarks)
-      if (lid.valid() && map.points.contains(lid) && in_window.insert(lid).second) landmarks.push_back(lid);
-  std::sort(landmarks.begin(), landmarks.end());
-
-  LocalBundleAdjustmentInput input;
-  input.camera = camera_.camera;
-  input.bf = camera_.bf;
+  LocalBundleAdjustmentInput input = adjustmentProblem(map, window, camera_.camera, camera_.bf);
   input.abort = &interrupt_;
-  std::unordered_map<SampleId, std::shared_ptr<const Keyframe>> fixed;
-  for (const LandmarkId lid : landmarks) {
-    const MapPoint* point = map.points.find(lid);
-    input.landmarks.push_back({lid, point->landmark.position_world});
-    for (const C5LandmarkSample& o : point->observations) {
-      const Keyframe* observer = nullptr;
-      if (const auto it = window.find(o.sample); it != window.end()) {
-        observer = it->second.get();
-      } else {
-        auto [it_fixed, inserted] = fixed.try_emplace(o.sample);
-        if (inserted) it_fixed->second = map.keyframe(o.sample);
-        observer = it_fixed->second.get();
-      }
-      if (!observer) continue;
-      const FeatureSet& f = *observer->sample.features;
-      const Keypoint& kp = f.keypoints[o.feature];
-      LocalBundleAdjustmentInput::Observation observation;
-      observation.keyframe = o.sample;
-      observation.landmark = lid;
-      observation.feature = o.feature;
-      observation.pixel = kp.undistorted.cast<double>();
-      observation.right_u = o.feature < f.right_u.size() ? f.right_u[o.feature] : -1.0;
-      observation.inv_sigma2 = 1.0 / f.pyramid.sigma2[kp.octave];
-      observation.disparity_inv_sigma2 = f.disparityInformation(o.feature);
-      input.observations.push_back(observation);
-    }
-  }
-  std::vector<SampleId> ids;
-  for (const auto& [kid, kf] : window)
-    ids.push_back(kid);
-  std::sort(ids.begin(), ids.end());
-  for (const SampleId kid : ids)
-    input.keyframes.push_back({kid, window.at(kid)->sample.T_world_camera, !window.at(kid)->parent.valid()});
-  for (const auto& [kid, kf] : fixed)
-    if (kf) input.keyframes.push_back({kid, kf->sample.T_world_camera, true});
-
+  const std::unordered_set<SampleId> in_window(window.begin(), window.end());
   const MapEstimate estimate = slots_.bundle_adjuster->optimise(input);
   report.bundle_adjusted = true;
   report.bundle_adjustment_interrupted = estimate.interrupted;
   report.bundle_adjustment_keyframes = static_cast<int>(window.size());
   report.bundle_adjustment_fixed_keyframes = static_cast<int>(input.keyframes.size() - window.size());
-  report.bundle_adjustment_landmarks = static_cast<int>(landmarks.size());
+  report.bundle_adjustment_landmarks = static_cast<int>(input.landmarks.size());
   report.bundle_adjustment_observations = static_cast<int>(input.observations.size());
   report.rejected_observations = static_cast<int>(estimate.rejected_observations.size());
 
   MapChange change;
   for (const auto& [kid, pose] : estimate.sample_poses)
-    if (window.count(kid)) change.keyframe_poses.push_back({kid, pose});
+    if (in_window.count(kid)) change.keyframe_poses.push_back({kid, pose});
   for (const auto& [lid, position] : estimate.landmark_positions)
     change.landmark_positions.push_back({lid, position});
   change.removed_observations = estimate.rejected_observations;

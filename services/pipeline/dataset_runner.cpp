@@ -23,6 +23,7 @@ DatasetRunResult runOnDataset(const Dataset& dataset, Composition& composition,
   PipelineOverrides overrides;
   overrides.sequential = options.sequential;
   overrides.insertion_only_mapping = options.insertion_only_mapping;
+  overrides.without_loop_closing = options.without_loop_closing;
   // Offline, every frame must be tracked: the reader waits for tracking instead of dropping frames.
   if (!options.realtime) overrides.input_policy = OverflowPolicy::kBlock;
   overrides.result_policy = OverflowPolicy::kBlock;
@@ -67,7 +68,17 @@ DatasetRunResult runOnDataset(const Dataset& dataset, Composition& composition,
     if (r.pose_valid) run.trajectory.push_back({r.stamp, r.T_world_camera});
   run.counters = pipeline.counters();
   run.mapping = pipeline.mappingReports();
+  run.place_recognition = pipeline.placeRecognitionReports();
+  run.loop_closures = pipeline.loopClosureReports();
   run.map = pipeline.map();
+  for (const auto& r : run.results) {
+    if (!r.pose_valid) continue;
+    const auto T_world_reference = keyframePose(run.map->value, r.reference_keyframe);
+    if (!T_world_reference) ++run.final_unreferenced;
+    run.final_trajectory.push_back(
+        {r.stamp, T_world_reference ? pipeline.toCalibratedCamera(*T_world_reference * r.T_reference_camera)
+                                    : r.T_world_camera});
+  }
   run.map->value.keyframes.forEach([&](const auto& keyframe) {
     run.keyframes.push_back(
         {keyframe->sample.stamp, pipeline.toCalibratedCamera(keyframe->sample.T_world_camera)});
@@ -142,9 +153,32 @@ nlohmann::json timingsJson(const DatasetRunResult& run) {
                             {"keyframe_ms", toJson(summarizeLatency(mapping_total))},
                             {"keyframe_cpu_ms", toJson(summarizeLatency(mapping_cpu))},
                             {"bundle_adjustment_ms", toJson(summarizeLatency(bundle_adjustment))}};
+  std::vector<double> place_recognition;
+  for (const auto& p : run.place_recognition)
+    place_recognition.push_back(p.total_ms);
+  nlohmann::json closures = nlohmann::json::array();
+  for (const auto& l : run.loop_closures)
+    closures.push_back({{"keyframe", l.current.value},
+                        {"loop_keyframe", l.loop.value},
+                        {"stamp", l.stamp},
+                        {"inliers", l.inliers},
+                        {"verification_ms", l.verification_ms},
+                        {"fusion_ms", l.fusion_ms},
+                        {"essential_graph_ms", l.optimisation_ms},
+                        {"total_ms", l.total_ms},
+                        {"map_keyframes", l.keyframes},
+                        {"landmarks_fused", l.landmarks_fused},
+                        {"observations_added", l.observations_added},
+                        {"loop_edges", l.loop_edges},
+                        {"correction_m", l.correction_m},
+                        {"correction_deg", l.correction_deg}});
+  nlohmann::json loop_closing = {{"keyframes_looked_up", run.place_recognition.size()},
+                                 {"place_recognition_ms", toJson(summarizeLatency(place_recognition))},
+                                 {"loops", closures}};
   return {{"frames", frames},
           {"summary_ms", summary},
           {"mapping", mapping},
+          {"loop_closing", loop_closing},
           {"frames_submitted", run.frames_submitted},
           {"frames_tracked", run.trajectory.size()},
           {"keyframes", run.keyframes.size()},
@@ -156,6 +190,7 @@ void writeRunOutputs(const DatasetRunResult& run, const std::filesystem::path& d
   std::filesystem::create_directories(directory);
   writeTumTrajectory(run.trajectory, directory / "trajectory.txt");
   writeTumTrajectory(run.keyframes, directory / "keyframes.txt");
+  writeTumTrajectory(run.final_trajectory, directory / "final_trajectory.txt");
   std::ofstream timings(directory / "timings.json");
   timings << timingsJson(run).dump(1) << "\n";
 }

@@ -16,7 +16,7 @@ using namespace std::chrono_literals;
 
 // Linux schedules each thread on its own (sched_setscheduler and setpriority on the thread id); neither
 // lowering needs privileges, and failing is harmless, so it is only logged.
-void lowerThisThreadsPriority(const std::string& priority) {
+void lowerThisThreadsPriority(const std::string& priority, const char* thread) {
   int failed = 0;
   if (priority == "idle") {
     const sched_param param{};
@@ -26,7 +26,16 @@ void lowerThisThreadsPriority(const std::string& priority) {
   }
   if (failed != 0)
     log::get("pipeline")
-        ->warn("could not give the mapping thread priority '{}': {}", priority, std::strerror(errno));
+        ->warn("could not give the {} thread priority '{}': {}", thread, priority, std::strerror(errno));
+}
+constexpr std::size_t kLoopQueueCapacity = 256;
+
+// Read (and so checked) even when the overrides leave loop closing out.
+std::optional<LoopClosingSlots> loopClosingSlots(Composition& composition, const ComponentRegistry& registry,
+                                                 const PipelineOverrides& overrides) {
+  auto slots = LoopClosingSlots::fromComposition(composition, registry);
+  if (overrides.without_loop_closing) slots.reset();
+  return slots;
 }
 }  // namespace
 
@@ -53,6 +62,9 @@ SlamPipeline::Configuration SlamPipeline::configure(Composition& composition,
   Parameters mapping = composition.settings("mapping");
   c.mapping = MappingSettings::fromParameters(mapping);
   mapping.finish();
+  Parameters loop_closing = composition.settings("loop_closing");
+  c.loop_closing = LoopClosingSettings::fromParameters(loop_closing);
+  loop_closing.finish();
   if (overrides.input_policy) o.input_policy = *overrides.input_policy;
   if (overrides.result_policy) o.result_policy = *overrides.result_policy;
   c.sequential = overrides.sequential;
@@ -62,23 +74,33 @@ SlamPipeline::Configuration SlamPipeline::configure(Composition& composition,
 SlamPipeline::SlamPipeline(Composition& composition, const ComponentRegistry& registry,
                            const CameraCalibration& calibration, const PipelineOverrides& overrides)
     : SlamPipeline(composition, registry, calibration, configure(composition, overrides),
-                   MappingSlots::fromComposition(composition, registry, overrides.insertion_only_mapping)) {}
+                   MappingSlots::fromComposition(composition, registry, overrides.insertion_only_mapping),
+                   loopClosingSlots(composition, registry, overrides)) {}
 
 SlamPipeline::SlamPipeline(Composition& composition, const ComponentRegistry& registry,
                            const CameraCalibration& calibration, const Configuration& c,
-                           MappingSlots mapping_slots)
+                           MappingSlots mapping_slots, std::optional<LoopClosingSlots> loop_slots)
     : sequential_(c.sequential),
       mapping_priority_(c.mapping.thread_priority),
+      loop_closing_priority_(c.loop_closing.thread_priority),
       store_(mapping_slots.store),
       input_(c.options.input_capacity, c.options.input_policy),
       results_(c.options.result_capacity, c.options.result_policy),
       keyframes_(c.options.keyframe_capacity, OverflowPolicy::kBlock),
-      tracker_(std::make_unique<Tracker>(TrackingSlots::fromComposition(composition, registry, calibration),
-                                         c.tracking, calibration, *store_, keyframes_, sample_ids_,
-                                         landmark_ids_, mapping_busy_)),
+      loop_keyframes_(kLoopQueueCapacity, OverflowPolicy::kDropNewest),
+      tracker_(std::make_unique<Tracker>(
+          TrackingSlots::fromComposition(composition, registry, calibration), c.tracking, calibration,
+          *store_, keyframes_, sample_ids_, landmark_ids_, mapping_busy_,
+          loop_slots ? PlaceRecognition{loop_slots->vocabulary, loop_slots->database} : PlaceRecognition{})),
       mapper_(std::make_unique<LocalMapper>(
           std::move(mapping_slots), c.mapping,
-          MappingCamera{tracker_->camera(), tracker_->bf(), tracker_->baseline()}, landmark_ids_)) {}
+          MappingCamera{tracker_->camera(), tracker_->bf(), tracker_->baseline()}, landmark_ids_)) {
+  if (loop_slots)
+    closer_ = std::make_unique<LoopCloser>(
+        std::move(*loop_slots), c.loop_closing,
+        MappingCamera{tracker_->camera(), tracker_->bf(), tracker_->baseline()}, store_,
+        [this](MapChange correction) { keyframes_.push(std::move(correction)); });
+}
 
 SlamPipeline::~SlamPipeline() {
   stop();
@@ -90,9 +112,14 @@ void SlamPipeline::start() {
   if (sequential_) return;
   // The mapping thread becomes the store's only writer.
   mapping_thread_ = std::thread([this] {
-    lowerThisThreadsPriority(mapping_priority_);
+    lowerThisThreadsPriority(mapping_priority_, "mapping");
     mappingLoop();
   });
+  if (closer_)
+    loop_closing_thread_ = std::thread([this] {
+      lowerThisThreadsPriority(loop_closing_priority_, "loop-closing");
+      loopClosingLoop();
+    });
   tracking_thread_ = std::thread([this] { trackingLoop(); });
 }
 
@@ -156,9 +183,7 @@ void SlamPipeline::process(TracedFrame frame) {
     ++keyframes_inserted_;
     mapper_->interrupt();  // a local BA in progress gives way to the keyframe just queued
   }
-  if (sequential_)
-    while (auto change = keyframes_.tryPop())
-      map(*change);
+  if (sequential_) drainSequentially();
   result.trace.stamp(Stage::kPosePublished);
   results_.push(std::move(result));
 }
@@ -185,6 +210,44 @@ void SlamPipeline::mappingLoop() {
   }
 }
 
+void SlamPipeline::loopClosingLoop() {
+  while (true) {
+    if (closer_->globalAdjustmentPending()) {
+      // The correction's batch waits in the keyframe queue; the adjustment starts once it is in the map.
+      const bool mapping_done =
+          batches_mapped_.load(std::memory_order_acquire) >= keyframes_.counters().pushed;
+      if (closer_->globalAdjustmentDue())
+        adjustGlobally();
+      else if (mapping_done && !closer_->globalAdjustmentDue())
+        closer_->cancelGlobalAdjustment();  // mapping failed on the correction: there is nothing to refine
+      else
+        std::this_thread::sleep_for(1ms);
+      continue;
+    }
+    auto keyframe = loop_keyframes_.pop(50ms);
+    if (!keyframe) {
+      if (loop_keyframes_.closed() && loop_keyframes_.depth() == 0) break;
+      continue;
+    }
+    closeLoops(*keyframe);
+  }
+}
+
+void SlamPipeline::drainSequentially() {
+  while (true) {
+    if (auto change = keyframes_.tryPop())
+      map(*change);
+    else if (closer_ && closer_->globalAdjustmentDue())
+      adjustGlobally();
+    else if (closer_ && closer_->globalAdjustmentPending())
+      closer_->cancelGlobalAdjustment();  // mapping failed on the correction: there is nothing to refine
+    else if (auto keyframe = loop_keyframes_.tryPop())
+      closeLoops(*keyframe);
+    else
+      break;
+  }
+}
+
 void SlamPipeline::map(const MapChange& change) {
   mapping_busy_.store(true, std::memory_order_relaxed);
   try {
@@ -194,18 +257,53 @@ void SlamPipeline::map(const MapChange& change) {
     ++mapping_failures_;
     log::get("mapping")->error("mapping failed on a keyframe batch: {}", e.what());
   }
+  if (closer_)
+    for (const KeyframeInsertion& insertion : change.insertions)
+      if (!loop_keyframes_.push(insertion.sample.id))
+        log::get("loop_closing")
+            ->warn("loop closing lags {} keyframes behind: keyframe {} is not looked up", kLoopQueueCapacity,
+                   insertion.sample.id.value);
   mapping_busy_.store(false, std::memory_order_relaxed);
+  batches_mapped_.fetch_add(1, std::memory_order_release);
+}
+
+void SlamPipeline::adjustGlobally() {
+  try {
+    closer_->adjustGlobally();
+  } catch (const std::exception& e) {
+    ++loop_closing_failures_;
+    log::get("loop_closing")->error("global bundle adjustment failed: {}", e.what());
+  }
+}
+
+void SlamPipeline::closeLoops(SampleId keyframe) {
+  try {
+    if (closer_->process(keyframe)) ++loops_closed_;
+  } catch (const std::exception& e) {
+    ++loop_closing_failures_;
+    log::get("loop_closing")->error("loop closing failed on keyframe {}: {}", keyframe.value, e.what());
+  }
 }
 
 void SlamPipeline::stop() {
   if (!started_ || stopping_.exchange(true)) return;
   input_.close();
   if (tracking_thread_.joinable()) tracking_thread_.join();
+  if (sequential_) {
+    drainSequentially();
+    return;
+  }
+  // Every keyframe is mapped and handed to loop closing before its queue closes; a correction loop closing
+  // queues meanwhile is still mapped, since the keyframe queue closes only after loop closing has finished.
+  if (loop_closing_thread_.joinable()) {
+    while (batches_mapped_.load(std::memory_order_acquire) < keyframes_.counters().pushed)
+      std::this_thread::sleep_for(1ms);
+    closer_->interrupt();  // a global BA running now stops at its last accepted iterate and is still applied
+    loop_keyframes_.close();
+    loop_closing_thread_.join();
+  }
   keyframes_.close();
   if (mapping_thread_.joinable()) mapping_thread_.join();
-  if (sequential_)
-    while (auto change = keyframes_.tryPop())
-      map(*change);
 }
 
 PipelineCounters SlamPipeline::counters() const {
@@ -219,6 +317,9 @@ PipelineCounters SlamPipeline::counters() const {
   c.lost = lost_.load();
   c.keyframes_inserted = keyframes_inserted_.load();
   c.mapping_failures = mapping_failures_.load();
+  c.loop_keyframes = loop_keyframes_.counters();
+  c.loops_closed = loops_closed_.load();
+  c.loop_closing_failures = loop_closing_failures_.load();
   return c;
 }
 

@@ -1,14 +1,20 @@
-// The ORB-SLAM2-style composition as running threads: the tracking group and the mapping group, joined by
-// bounded lock-free queues, with the map store behind its versioned snapshot interface.
+// The ORB-SLAM2-style composition as running threads: the tracking, mapping and loop-closing groups, joined
+// by bounded lock-free queues, with the map store behind its versioned snapshot interface.
 //
 //   submit() --[input queue]--> tracking thread --[result queue]--> nextResult()
 //                                   |  reads map snapshots              ^ map snapshots
 //                                   +--[keyframe queue, block]--> mapping thread (LocalMapper, the single
-//                                                                 writer of the map store)
+//                                   |                             writer of the map store)
+//                                   |                                   | [loop queue] keyframes mapped
+//                                   |                                   v
+//                                   |   loop-closing thread (LoopCloser): reads map snapshots, queues
+//                                   |   each loop correction into the keyframe queue as one batch
+//                                   +-- relocalisation queries the loop closer's keyframe database versions
 //
-// `sequential` runs the same stages on the caller's thread (tracking, then mapping drains its queue) for
-// deterministic tests; otherwise each group has its own thread. Inputs that cannot be tracked (wrong type or
-// size, non-increasing stamps) are rejected with a counted reason and never reach the tracker.
+// `sequential` runs the same stages on the caller's thread (tracking, then mapping and loop closing drain
+// their queues) for deterministic tests; otherwise each group has its own thread. Inputs that cannot be
+// tracked (wrong type or size, non-increasing stamps) are rejected with a counted reason and never reach the
+// tracker.
 #pragma once
 
 #include <array>
@@ -23,6 +29,7 @@
 #include "core/composition/component_registry.hpp"
 #include "core/composition/composition.hpp"
 #include "core/concurrency/bounded_queue.hpp"
+#include "services/loop_closing/loop_closer.hpp"
 #include "services/mapping/local_mapper.hpp"
 #include "services/tracking/tracker.hpp"
 
@@ -41,9 +48,11 @@ struct PipelineOptions {
 // What a caller may change about how the composition runs (not what it computes).
 struct PipelineOverrides {
   bool sequential = false;
-  // Mapping inserts keyframes and does nothing else (no triangulation, fusion, local BA or culling): the
-  // tracking-only baseline of the same composition, for comparisons.
+  // Mapping inserts keyframes and does nothing else (no triangulation, fusion, local BA or culling); with
+  // without_loop_closing, the tracking-only baseline of the same composition, for comparisons.
   bool insertion_only_mapping = false;
+  // The composition's loop_closing section is read and checked but not run (mapping without loop closing).
+  bool without_loop_closing = false;
   std::optional<OverflowPolicy> input_policy;  // offline runs block instead of dropping frames
   std::optional<OverflowPolicy> result_policy;
 };
@@ -58,10 +67,12 @@ enum class RejectReason : std::uint8_t {
 const char* rejectReasonName(RejectReason reason);  // "invalid_stamp", ... as the status topic reports them
 
 struct PipelineCounters {
-  QueueCounters input, results, keyframes;
+  QueueCounters input, results, keyframes, loop_keyframes;
   std::map<std::string, std::uint64_t> rejected;  // reason name -> count
   std::uint64_t tracked = 0, lost = 0, keyframes_inserted = 0;
   std::uint64_t mapping_failures = 0;  // batches a mapping component threw on (logged as errors)
+  std::uint64_t loops_closed = 0;
+  std::uint64_t loop_closing_failures = 0;  // keyframes a loop-closing component threw on (logged)
 };
 
 class SlamPipeline {
@@ -95,43 +106,61 @@ class SlamPipeline {
   PipelineCounters counters() const;
   // What the mapping group did per keyframe so far.
   std::vector<KeyframeMappingReport> mappingReports() const { return mapper_->reports(); }
+  // What the loop-closing group did so far (empty without a loop_closing section).
+  std::vector<PlaceRecognitionReport> placeRecognitionReports() const {
+    return closer_ ? closer_->placeRecognitionReports() : std::vector<PlaceRecognitionReport>{};
+  }
+  std::vector<LoopClosureReport> loopClosureReports() const {
+    return closer_ ? closer_->loopClosureReports() : std::vector<LoopClosureReport>{};
+  }
 
  private:
   struct Configuration {
     PipelineOptions options;
     TrackingSettings tracking;
     MappingSettings mapping;
+    LoopClosingSettings loop_closing;
     bool sequential = false;
   };
   static Configuration configure(Composition& composition, const PipelineOverrides& overrides);
   SlamPipeline(Composition& composition, const ComponentRegistry& registry,
                const CameraCalibration& calibration, const Configuration& configuration,
-               MappingSlots mapping_slots);
+               MappingSlots mapping_slots, std::optional<LoopClosingSlots> loop_slots);
 
   void trackingLoop();
   void mappingLoop();
+  void loopClosingLoop();
+  void closeLoops(SampleId keyframe);  // the loop-closing group's step for one mapped keyframe
+  void adjustGlobally();
+  void drainSequentially();
   void process(TracedFrame frame);
   void map(const MapChange& change);  // the mapping group's step for one batch
   void reject(RejectReason reason, const std::string& detail);
 
   const bool sequential_;
-  const std::string mapping_priority_;
+  const std::string mapping_priority_, loop_closing_priority_;
   std::shared_ptr<KeyframeMapStore> store_;
   IdAllocator<SampleId> sample_ids_;
   IdAllocator<LandmarkId> landmark_ids_;
   BoundedQueue<TracedFrame> input_;
   BoundedQueue<TrackingResult> results_;
   BoundedQueue<MapChange> keyframes_;
+  // Mapped keyframes for loop closing. Mapping never waits on it (drop_newest, counted): were both groups
+  // to wait on each other's full queue, neither would move.
+  BoundedQueue<SampleId> loop_keyframes_;
+  std::atomic<std::uint64_t> batches_mapped_{0};  // keyframe-queue batches mapping has finished
   std::atomic<bool> mapping_busy_{false};  // mapping is working on a batch (read by the keyframe decision)
   std::unique_ptr<Tracker> tracker_;
   std::unique_ptr<LocalMapper> mapper_;
-  std::thread tracking_thread_, mapping_thread_;
+  std::unique_ptr<LoopCloser> closer_;
+  std::thread tracking_thread_, mapping_thread_, loop_closing_thread_;
   std::atomic<bool> stopping_{false};
   bool started_ = false;
 
   std::optional<double> last_stamp_;  // submit() is called from one producer thread
   std::array<std::atomic<std::uint64_t>, static_cast<std::size_t>(RejectReason::kCount)> rejected_{};
-  std::atomic<std::uint64_t> tracked_{0}, lost_{0}, keyframes_inserted_{0}, mapping_failures_{0};
+  std::atomic<std::uint64_t> tracked_{0}, lost_{0}, keyframes_inserted_{0}, mapping_failures_{0},
+      loops_closed_{0}, loop_closing_failures_{0};
 };
 
 }  // namespace modslam

@@ -1,6 +1,6 @@
 // modslam_run: runs a composition in-process, with its real threads and queues, over a recorded dataset and
-// writes OUT/trajectory.txt, OUT/keyframes.txt, OUT/timings.json (and OUT/evaluation.json when the dataset
-// has ground truth).
+// writes OUT/trajectory.txt (poses as published), OUT/final_trajectory.txt (the same frames through the final
+// map), OUT/keyframes.txt, OUT/timings.json (and OUT/evaluation.json when the dataset has ground truth).
 #include <fstream>
 #include <iostream>
 
@@ -63,6 +63,22 @@ void printSummary(const DatasetRunResult& run, const nlohmann::json& timings) {
       counts.value("landmarks_triangulated", 0), counts.value("landmarks_fused", 0),
       counts.value("observations_added", 0), counts.value("landmarks_culled", 0),
       counts.value("keyframes_culled", 0));
+  const auto& loop_closing = timings["loop_closing"];
+  if (loop_closing["keyframes_looked_up"].get<std::size_t>() == 0) return;
+  std::printf("loop closing: %zu keyframes looked up, place recognition p50 %.2f ms (p99 %.2f); %zu loops\n",
+              loop_closing["keyframes_looked_up"].get<std::size_t>(),
+              loop_closing["place_recognition_ms"]["p50_ms"].get<double>(),
+              loop_closing["place_recognition_ms"]["p99_ms"].get<double>(), loop_closing["loops"].size());
+  for (const auto& loop : loop_closing["loops"])
+    std::printf(
+        "  loop at %.2f s: keyframe %llu <-> %llu, %d inliers, moved %.3f m / %.2f deg, %.1f ms "
+        "(verification %.1f, fusion %.1f, essential graph of %zu keyframes %.1f)\n",
+        loop["stamp"].get<double>(), loop["keyframe"].get<unsigned long long>(),
+        loop["loop_keyframe"].get<unsigned long long>(), loop["inliers"].get<int>(),
+        loop["correction_m"].get<double>(), loop["correction_deg"].get<double>(),
+        loop["total_ms"].get<double>(), loop["verification_ms"].get<double>(),
+        loop["fusion_ms"].get<double>(), loop["map_keyframes"].get<std::size_t>(),
+        loop["essential_graph_ms"].get<double>());
 }
 
 }  // namespace
@@ -70,7 +86,7 @@ void printSummary(const DatasetRunResult& run, const nlohmann::json& timings) {
 int main(int argc, char** argv) {
   CLI::App app{"Run a modslam composition over a recorded dataset (TUM RGB-D, EuRoC, KITTI, synthetic)"};
   std::string config, dataset_dir, out_dir, calibration_override, log_level = "info";
-  bool realtime = false, sequential = false, insertion_only_mapping = false;
+  bool realtime = false, sequential = false, insertion_only_mapping = false, no_loop_closing = false;
   std::size_t max_frames = 0, first_frame = 0;
   bool list_components = false;
   app.add_option("--config", config, "camera/composition config (bringup/config/*.yaml)");
@@ -81,7 +97,10 @@ int main(int argc, char** argv) {
   app.add_flag("--realtime", realtime, "pace frames at the dataset's rate (frames may be dropped)");
   app.add_flag("--sequential", sequential, "run all groups on one thread (deterministic)");
   app.add_flag("--insertion-only-mapping", insertion_only_mapping,
-               "mapping only inserts keyframes (no triangulation, fusion, local BA, culling): the baseline");
+               "mapping only inserts keyframes (no triangulation, fusion, local BA, culling); with "
+               "--no-loop-closing, the tracking-only baseline");
+  app.add_flag("--no-loop-closing", no_loop_closing,
+               "run the composition's tracking and mapping without its loop-closing group");
   app.add_option("--first-frame", first_frame, "skip frames before this index");
   app.add_option("--max-frames", max_frames, "process at most this many frames (0 = all)");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off");
@@ -108,6 +127,7 @@ int main(int argc, char** argv) {
     options.realtime = realtime;
     options.sequential = sequential;
     options.insertion_only_mapping = insertion_only_mapping;
+    options.without_loop_closing = no_loop_closing;
     options.first_frame = first_frame;
     options.max_frames = max_frames;
     const DatasetRunResult run =
@@ -116,14 +136,22 @@ int main(int argc, char** argv) {
     printSummary(run, timingsJson(run));
 
     if (!dataset->groundTruth().empty() && run.trajectory.size() >= kMinimumMatchedPoses) {
-      const auto evaluation = evaluateTrajectory(dataset->groundTruth(), run.trajectory, EvaluationOptions{});
-      std::ofstream(std::filesystem::path(out_dir) / "evaluation.json") << toJson(evaluation).dump(1) << "\n";
+      // Online: each pose as it was published. Final: re-expressed through the final map (after local BA
+      // and loop corrections), the trajectory ORB-SLAM2 saves; the accuracy headline.
+      const auto online = evaluateTrajectory(dataset->groundTruth(), run.trajectory, EvaluationOptions{});
+      const auto evaluation =
+          evaluateTrajectory(dataset->groundTruth(), run.final_trajectory, EvaluationOptions{});
+      nlohmann::json figures = toJson(evaluation);
+      figures["online"] = toJson(online);
+      std::ofstream(std::filesystem::path(out_dir) / "evaluation.json") << figures.dump(1) << "\n";
       std::printf(
           "accuracy: ATE RMSE %.2f cm (median %.2f, max %.2f) over %zu matched poses; "
           "RPE(1 s) %.2f cm, %.3f deg\n",
           100 * evaluation.ate_m.rmse, 100 * evaluation.ate_m.median, 100 * evaluation.ate_m.max,
           evaluation.matched_poses, 100 * evaluation.rpe_translation_m.rmse,
           evaluation.rpe_rotation_deg.rmse);
+      std::printf("  as published online: ATE RMSE %.2f cm; RPE(1 s) %.2f cm, %.3f deg\n",
+                  100 * online.ate_m.rmse, 100 * online.rpe_translation_m.rmse, online.rpe_rotation_deg.rmse);
     } else if (dataset->groundTruth().empty()) {
       std::cout << "accuracy: the dataset has no ground truth\n";
     }

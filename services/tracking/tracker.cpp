@@ -6,6 +6,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "components/place_recognition/place_scoring.hpp"
 #include "core/logging/log.hpp"
 
 namespace modslam {
@@ -82,14 +83,15 @@ TrackingSettings TrackingSettings::fromParameters(Parameters& p) {
 Tracker::Tracker(TrackingSlots slots, TrackingSettings settings, const CameraCalibration& calibration,
                  const MapStore& map, BoundedQueue<MapChange>& keyframe_queue,
                  IdAllocator<SampleId>& sample_ids, IdAllocator<LandmarkId>& landmark_ids,
-                 const std::atomic<bool>& mapping_busy)
+                 const std::atomic<bool>& mapping_busy, PlaceRecognition place_recognition)
     : slots_(std::move(slots)),
       settings_(settings),
       map_(map),
       keyframe_queue_(keyframe_queue),
       mapping_busy_(mapping_busy),
       sample_ids_(sample_ids),
-      landmark_ids_(landmark_ids) {
+      landmark_ids_(landmark_ids),
+      place_recognition_(std::move(place_recognition)) {
   if (const auto* rgbd = std::get_if<RgbdCamera>(&calibration)) {
     rgbd_ = *rgbd;
     camera_ = rgbd->camera;
@@ -281,6 +283,30 @@ int Tracker::trackLocalMap(FrameState& frame, float radius, int& match_count,
   return inliers;
 }
 
+std::vector<SampleId> Tracker::relocalisationCandidates(const FrameState& frame) const {
+  const KeyframeMap& map = snapshot_->value;
+  std::vector<SampleId> out;
+  const auto add = [&](SampleId id) {
+    if (int(out.size()) < settings_.relocalisation_candidates && map.keyframes.contains(id) &&
+        std::find(out.begin(), out.end(), id) == out.end())
+      out.push_back(id);
+  };
+  if (place_recognition_.vocabulary) {
+    const BowVector bow =
+        place_recognition_.vocabulary->bagOfWords(place_recognition_.vocabulary->extract(*frame.features));
+    const auto index = place_recognition_.database->snapshot();
+    const auto shared = place_recognition_.database->match({&index->value, &bow});
+    for (const PlaceCandidate& candidate : scorePlaces(map, index->value, bow, shared, {}, {}))
+      add(candidate.keyframe);
+  }
+  // The newest keyframes as well: loop closing adds a keyframe to its database only after mapping, so the
+  // place just left may not be in it yet.
+  for (std::uint64_t id = map.newest_keyframe.value + 1;
+       id-- > 0 && int(out.size()) < settings_.relocalisation_candidates;)
+    add(SampleId(id));
+  return out;
+}
+
 bool Tracker::relocalise(FrameState& frame) {
   const KeyframeMap& map = snapshot_->value;
   if (!map.newest_keyframe.valid()) return false;
@@ -290,10 +316,8 @@ bool Tracker::relocalise(FrameState& frame) {
   input.bf = bf_;
   std::vector<std::shared_ptr<const Keyframe>> held;  // keeps candidates alive while the input points at them
   std::vector<SampleId> seeds;
-  for (std::uint64_t id = map.newest_keyframe.value + 1;
-       id-- > 0 && int(input.candidates.size()) < settings_.relocalisation_candidates;) {
-    const auto keyframe = map.keyframe(SampleId(id));
-    if (!keyframe) continue;
+  for (const SampleId id : relocalisationCandidates(frame)) {
+    const auto keyframe = map.keyframe(id);
     held.push_back(keyframe);
     seeds.push_back(keyframe->sample.id);
     RelocalizationCandidate candidate;
@@ -331,6 +355,7 @@ void Tracker::insertKeyframe(FrameState& frame, TrackingResult& result) {
   insertion.sample.stamp = frame.stamp;
   insertion.sample.features = frame.features;
   insertion.sample.T_world_camera = frame.T_world_camera;
+  insertion.correction_epoch = correction_epoch_;
   for (FeatureIndex i = 0; i < frame.landmarks.size(); ++i)
     if (frame.landmarks[i].valid()) insertion.observed.push_back({i, frame.landmarks[i], 0});
 
@@ -363,6 +388,7 @@ void Tracker::insertKeyframe(FrameState& frame, TrackingResult& result) {
     return;
   }
   reference_keyframe_ = id;
+  newest_sent_ = {id, frame.T_world_camera};
   frames_since_keyframe_ = 0;
   result.keyframe = true;
   result.keyframe_id = id;
@@ -421,6 +447,42 @@ void Tracker::declareLost(TrackingResult& result, const std::string& reason) {
   before_last_pose_.reset();
 }
 
+void Tracker::describeReference(const FrameState& frame, TrackingResult& result) const {
+  std::optional<SE3> T_world_reference;
+  if (newest_sent_ && newest_sent_->first == reference_keyframe_)
+    T_world_reference = newest_sent_->second;
+  else if (const auto keyframe = snapshot_->value.keyframe(reference_keyframe_))
+    T_world_reference = keyframe->sample.T_world_camera;
+  if (!T_world_reference) return;
+  result.reference_keyframe = reference_keyframe_;
+  result.T_reference_camera = T_world_reference->inverse() * frame.T_world_camera;
+}
+
+// A loop correction moved the map: the tracker's own state moves with the keyframe it tracks against, so
+// the next frame is predicted in the corrected map (its pose jumps by the correction, and only by it).
+void Tracker::followLoopCorrections() {
+  const KeyframeMap& map = snapshot_->value;
+  if (map.correction_epoch == correction_epoch_) return;
+  for (const auto& record : map.corrections) {
+    if (record->epoch <= correction_epoch_) continue;
+    const SE3 delta =
+        record->deltaOf(reference_keyframe_.valid() ? reference_keyframe_ : map.newest_keyframe, map);
+    double moved = 0;
+    if (last_) {
+      const SE3 corrected = delta * last_->T_world_camera;
+      moved = (corrected.translation() - last_->T_world_camera.translation()).norm();
+      last_->T_world_camera = corrected;
+    }
+    if (before_last_pose_) before_last_pose_->T_world_camera = delta * before_last_pose_->T_world_camera;
+    for (auto& [id, landmark] : pending_)
+      landmark.position_world = delta * landmark.position_world;
+    if (newest_sent_) newest_sent_->second = delta * newest_sent_->second;
+    log::get("tracking")
+        ->info("following loop correction {}: the tracked pose moves {:.3f} m", record->epoch, moved);
+  }
+  correction_epoch_ = map.correction_epoch;
+}
+
 TrackingResult Tracker::track(TracedFrame traced) {
   TrackingResult result;
   result.stamp = stampOf(traced.frame);
@@ -428,6 +490,7 @@ TrackingResult Tracker::track(TracedFrame traced) {
   result.trace = traced.trace;
   snapshot_ = map_.snapshot();
   result.map_version = snapshot_->version;
+  followLoopCorrections();
   // A pending landmark is done with once its keyframe has landed: the map holds it, or mapping has already
   // culled or fused it away.
   const SampleId landed = snapshot_->value.newest_keyframe;
@@ -474,6 +537,7 @@ TrackingResult Tracker::track(TracedFrame traced) {
     result.state = state_;
     if (result.pose_valid) {
       result.T_world_camera = toCalibratedCamera(frame.T_world_camera);
+      describeReference(frame, result);
       last_ = std::move(frame);
     }
     return result;
@@ -535,6 +599,7 @@ TrackingResult Tracker::track(TracedFrame traced) {
   result.state = state_;
   result.pose_valid = true;
   result.T_world_camera = toCalibratedCamera(frame.T_world_camera);
+  describeReference(frame, result);
   before_last_pose_ = StampedPose{last_->stamp, last_->T_world_camera};
   if (relocalised) before_last_pose_.reset();
   last_ = std::move(frame);

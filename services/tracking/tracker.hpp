@@ -12,6 +12,8 @@
 
 #include "components/features/feature_grid.hpp"
 #include "components/features/feature_inputs.hpp"
+#include "components/place_recognition/keyframe_database.hpp"
+#include "components/place_recognition/visual_vocabulary.hpp"
 #include "components/storage/keyframe_map.hpp"
 #include "components/storage/map_change.hpp"
 #include "components/tracking/depth_landmark_creator.hpp"
@@ -49,6 +51,14 @@ struct TrackingSlots {
                                        const CameraCalibration& calibration);
 };
 
+// The loop-closing group's vocabulary and keyframe database, when the composition has one: relocalisation
+// then tries the keyframes that look most like the lost frame first. Both are safe to read from here while
+// loop closing adds keyframes (the database publishes versions; the vocabulary is internally synchronised).
+struct PlaceRecognition {
+  std::shared_ptr<VisualVocabulary> vocabulary;
+  std::shared_ptr<KeyframeDatabase> database;
+};
+
 struct TrackingSettings {
   int min_initial_depth_features = 500;
   float last_frame_radius = 7.0f;  // level-0 pixels, scaled by the octave
@@ -75,7 +85,8 @@ class Tracker {
  public:
   Tracker(TrackingSlots slots, TrackingSettings settings, const CameraCalibration& calibration,
           const MapStore& map, BoundedQueue<MapChange>& keyframe_queue, IdAllocator<SampleId>& sample_ids,
-          IdAllocator<LandmarkId>& landmark_ids, const std::atomic<bool>& mapping_busy);
+          IdAllocator<LandmarkId>& landmark_ids, const std::atomic<bool>& mapping_busy,
+          PlaceRecognition place_recognition = {});
 
   TrackingResult track(TracedFrame frame);
 
@@ -102,6 +113,9 @@ class Tracker {
   void initialise(FrameState& frame, TrackingResult& result);
   bool trackLastFrame(FrameState& frame, const SE3& predicted);
   bool relocalise(FrameState& frame);
+  std::vector<SampleId> relocalisationCandidates(const FrameState& frame) const;
+  void followLoopCorrections();
+  void describeReference(const FrameState& frame, TrackingResult& result) const;
   int trackLocalMap(FrameState& frame, float radius, int& matches, const std::vector<SampleId>& seeds = {});
   int optimisePose(FrameState& frame, const CorrespondenceSet<C2FeatureLandmark>& matches);
   void decideKeyframe(FrameState& frame, TrackingResult& result, int inliers);
@@ -117,6 +131,9 @@ class Tracker {
   const std::atomic<bool>& mapping_busy_;
   IdAllocator<SampleId>& sample_ids_;
   IdAllocator<LandmarkId>& landmark_ids_;
+  PlaceRecognition place_recognition_;
+  // The map's loop-correction epoch the tracker's own state (last poses, pending landmarks) is expressed in.
+  std::uint64_t correction_epoch_ = 0;
 
   // Camera as tracking sees it: the colour camera (RGB-D) or the rectified left camera (stereo).
   bool stereo_ = false;
@@ -146,6 +163,7 @@ class Tracker {
   std::optional<FrameState> last_;
   std::optional<StampedPose> before_last_pose_;
   SampleId reference_keyframe_;
+  std::optional<std::pair<SampleId, SE3>> newest_sent_;  // the last keyframe sent to mapping, as sent
   int frames_since_keyframe_ = 0;
   int frames_since_relocalisation_ = 1000;
   std::string relocalisation_failure_;

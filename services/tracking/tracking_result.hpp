@@ -39,6 +39,11 @@ struct TrackingResult {
   int matches = 0;  // C2 matches after local-map tracking (before outlier rejection)
   int inliers = 0;
   std::uint64_t map_version = 0;  // map snapshot the frame was tracked against
+  // The keyframe the frame was tracked against and the frame's pose relative to it (tracked camera frame,
+  // i.e. the map's): re-expressed through the final map, it gives the frame's pose after every later
+  // optimisation and loop correction, as ORB-SLAM2 saves its final trajectory.
+  SampleId reference_keyframe;
+  SE3 T_reference_camera;
   FrameTrace trace;
 };
 

@@ -1068,5 +1068,80 @@ TEST(KeyframeMapStore, RandomBatchesMatchBruteForce) {
   }
 }
 
+// A loop correction names the keyframes and landmarks of the version it was computed on; KF3 landed after
+// that version, so it moves with its parent KF2, and unnamed landmarks move with their reference keyframe.
+TEST(KeyframeMapStore, LoopCorrectionMovesWhatItDoesNotNameWithItsAnchor) {
+  KeyframeMapStore store(KeyframeMapStore::Options{});
+  const auto changes = scenario();
+  for (int k = 0; k < 3; ++k)
+    store.apply(changes[k]);
+  const auto computed_on = store.snapshot();
+  store.apply(changes[3]);
+
+  const SE3 delta(so3Exp(Eigen::Vector3d(0.0, 0.0, 0.1)), Eigen::Vector3d(0.3, -0.2, 0.1));
+  MapChange correction;
+  correction.loop_correction = true;
+  correction.keyframe_poses.push_back({SampleId(0), poseOf(0)});
+  for (int k = 1; k < 3; ++k)
+    correction.keyframe_poses.push_back({SampleId(k), delta * poseOf(k)});
+  const Eigen::Vector3d named(1.0, 2.0, 3.0);
+  correction.landmark_positions.push_back({LandmarkId(40), named});
+  ASSERT_EQ(computed_on->value.correction_epoch, 0u);
+  store.apply(correction);
+
+  const KeyframeMap& map = store.snapshot()->value;
+  EXPECT_EQ(map.correction_epoch, 1u);
+  ASSERT_EQ(map.corrections.size(), 1u);
+  const auto near = [](const SE3& a, const SE3& b) {
+    return (a.translation() - b.translation()).norm() < 1e-9 && (a.inverse() * b).rotationAngle() < 1e-9;
+  };
+  EXPECT_TRUE(near(map.keyframe(SampleId(0))->sample.T_world_camera, poseOf(0)));
+  EXPECT_TRUE(near(map.keyframe(SampleId(2))->sample.T_world_camera, delta * poseOf(2)));
+  EXPECT_TRUE(near(map.keyframe(SampleId(3))->sample.T_world_camera, delta * poseOf(3)))
+      << "KF3 is not in the corrected version: it follows its parent KF2";
+  EXPECT_TRUE(near(map.corrections.front()->deltaOf(SampleId(3), map), delta));
+  EXPECT_LT((map.point(LandmarkId(40))->landmark.position_world - named).norm(), 1e-12);
+  EXPECT_LT((map.point(LandmarkId(5))->landmark.position_world - positionOf(5)).norm(), 1e-12);
+  EXPECT_LT((map.point(LandmarkId(45))->landmark.position_world - delta * positionOf(45)).norm(), 1e-9);
+  EXPECT_LT((map.point(LandmarkId(65))->landmark.position_world - delta * positionOf(65)).norm(), 1e-9);
+}
+
+// A keyframe the tracker built before it saw the correction lands in the corrected map moved by the
+// correction of the keyframe it shares most with, together with the landmarks it creates.
+TEST(KeyframeMapStore, AKeyframeBuiltBeforeACorrectionCatchesUp) {
+  KeyframeMapStore store(KeyframeMapStore::Options{});
+  for (const auto& change : scenario())
+    store.apply(change);
+  const SE3 delta(so3Exp(Eigen::Vector3d(0.05, 0.0, 0.0)), Eigen::Vector3d(0.0, 0.5, 0.0));
+  MapChange correction;
+  correction.loop_correction = true;
+  for (int k = 1; k < 4; ++k)
+    correction.keyframe_poses.push_back({SampleId(k), delta * poseOf(k)});
+  store.apply(correction);
+
+  const auto late = [&](int id, std::uint64_t epoch) {
+    KeyframeInsertion in = insertion(id);
+    in.correction_epoch = epoch;
+    for (int l = 60; l < 70; ++l)
+      observe(in, l - 60, l);
+    create(in, 20, 70 + id);
+    store.apply(single(in));
+    return store.snapshot();
+  };
+  const auto before = late(4, 0);
+  const KeyframeMap& map = before->value;
+  const SE3 pose = map.keyframe(SampleId(4))->sample.T_world_camera;
+  EXPECT_LT((pose.translation() - (delta * poseOf(4)).translation()).norm(), 1e-9);
+  EXPECT_LT((map.point(LandmarkId(74))->landmark.position_world - delta * positionOf(74)).norm(), 1e-9);
+  EXPECT_EQ(map.corrections.back()->deltas.count(SampleId(4)), 1u) << "its children can follow it";
+
+  const auto after = late(5, 1);
+  EXPECT_LT(
+      (after->value.keyframe(SampleId(5))->sample.T_world_camera.translation() - poseOf(5).translation())
+          .norm(),
+      1e-12)
+      << "built on the corrected map: nothing to catch up";
+}
+
 }  // namespace
 }  // namespace modslam

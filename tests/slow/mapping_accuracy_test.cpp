@@ -28,6 +28,7 @@ MappedRun runSequential(const Dataset& dataset, const std::filesystem::path& con
   DatasetRunOptions options;
   options.sequential = true;
   options.insertion_only_mapping = insertion_only;
+  options.without_loop_closing = true;  // what mapping adds; tests/slow/loop_closing_test.cpp covers the rest
   MappedRun mapped{runOnDataset(dataset, composition, builtinComponents(), dataset.calibration(), options)};
   const auto evaluation =
       evaluateTrajectory(dataset.groundTruth(), mapped.run.trajectory, EvaluationOptions{});
@@ -116,6 +117,7 @@ TEST(MappingAccuracyReal, SevenScenesWithinFourAndAHalfCentimetres) {
   composition.raw("camera");
   DatasetRunOptions options;
   options.sequential = true;
+  options.without_loop_closing = true;
   const DatasetRunResult run =
       runOnDataset(*dataset, composition, builtinComponents(), dataset->calibration(), options);
   ASSERT_EQ(run.results.size(), dataset->size());

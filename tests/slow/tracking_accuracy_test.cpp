@@ -30,8 +30,10 @@ void expectEveryFrameTrackedWithin(const Dataset& dataset, Composition& composit
                                    const std::string& name) {
   composition.raw("camera");
   DatasetRunOptions options;
-  options.insertion_only_mapping = true;  // the tracking group alone; tests/slow/mapping_accuracy_test.cpp
-                                          // covers what mapping adds
+  // The tracking group alone; tests/slow/mapping_accuracy_test.cpp and loop_closing_test.cpp cover what
+  // mapping and loop closing add.
+  options.insertion_only_mapping = true;
+  options.without_loop_closing = true;
   const DatasetRunResult run =
       runOnDataset(dataset, composition, builtinComponents(), dataset.calibration(), options);
   ASSERT_EQ(run.results.size(), dataset.size());

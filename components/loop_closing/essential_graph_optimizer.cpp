@@ -1,0 +1,217 @@
+#include "components/loop_closing/essential_graph_optimizer.hpp"
+
+#include <functional>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include <ceres/ceres.h>
+
+#include "components/optimisation/left_se3_manifold.hpp"
+#include "core/composition/component_registry.hpp"
+
+namespace modslam {
+
+namespace {
+
+constexpr int kPoseAmbientSize = LeftSe3Manifold::kAmbientSize;
+constexpr int kPoseTangentSize = LeftSe3Manifold::kTangentSize;
+
+// ad(xi) of se3 in the [rho, phi] order: d/dt Ad(exp(t xi)) at t = 0.
+Matrix6d smallAdjoint(const Vector6d& xi) {
+  Matrix6d ad = Matrix6d::Zero();
+  const Eigen::Matrix3d phi = skew(xi.tail<3>());
+  ad.topLeftCorner<3, 3>() = phi;
+  ad.topRightCorner<3, 3>() = skew(xi.head<3>());
+  ad.bottomRightCorner<3, 3>() = phi;
+  return ad;
+}
+
+// Residual log(T_measured^-1 * T_from^-1 * T_to) of one edge over two T_world_camera blocks (LeftSe3Manifold
+// layout). A left perturbation T <- exp(xi) * T of either pose changes the error E to E * exp(+-Ad(T_to^-1)
+// xi), so d(residual)/d(xi_to) = Jr^-1(r) Ad(T_to^-1) = -d(residual)/d(xi_from), with the inverse right
+// Jacobian Jr^-1(r) ~ I + ad(r)/2 + ad(r)^2/12.
+class RelativePoseCost final
+    : public ceres::SizedCostFunction<kPoseTangentSize, kPoseAmbientSize, kPoseAmbientSize> {
+ public:
+  explicit RelativePoseCost(const SE3& T_from_to) : T_to_from_measured_(T_from_to.inverse()) {}
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const SE3 T_from = LeftSe3Manifold::fromArray(parameters[0]);
+    const SE3 T_to = LeftSe3Manifold::fromArray(parameters[1]);
+    const Vector6d r = (T_to_from_measured_ * T_from.inverse() * T_to).log();
+    Eigen::Map<Vector6d> out_residuals(residuals);
+    out_residuals = r;
+    if (!jacobians || (!jacobians[0] && !jacobians[1])) return true;
+    const Matrix6d ad = smallAdjoint(r);
+    const Matrix6d d_to = (Matrix6d::Identity() + 0.5 * ad + ad * ad / 12.0) * T_to.inverse().adjoint();
+    using AmbientJacobian = Eigen::Matrix<double, kPoseTangentSize, kPoseAmbientSize, Eigen::RowMajor>;
+    if (jacobians[0]) {
+      Eigen::Map<AmbientJacobian> out(jacobians[0]);
+      out.leftCols<kPoseTangentSize>() = -d_to;
+      out.rightCols<1>().setZero();
+    }
+    if (jacobians[1]) {
+      Eigen::Map<AmbientJacobian> out(jacobians[1]);
+      out.leftCols<kPoseTangentSize>() = d_to;
+      out.rightCols<1>().setZero();
+    }
+    return true;
+  }
+
+ private:
+  SE3 T_to_from_measured_;
+};
+
+using ConfigKeyPath = std::function<std::string(const std::string&)>;
+
+EssentialGraphOptimizer::Options validated(const EssentialGraphOptimizer::Options& o,
+                                           const ConfigKeyPath& key_path) {
+  const auto fail = [&](const std::string& key, const std::string& expectation) {
+    throw ConfigError(key_path(key) + ": must be " + expectation);
+  };
+  if (o.iterations < 1) fail("iterations", "an integer >= 1");
+  if (o.min_covisibility_weight < 1) fail("min_covisibility_weight", "an integer >= 1");
+  return o;
+}
+
+EssentialGraphOptimizer::Options readOptions(Parameters& p) {
+  EssentialGraphOptimizer::Options o;
+  o.iterations = p.get<int>("iterations", o.iterations);
+  o.min_covisibility_weight = p.get<int>("min_covisibility_weight", o.min_covisibility_weight);
+  return validated(o, [&](const std::string& key) { return p.keyPath(key); });
+}
+
+ceres::SparseLinearAlgebraLibraryType sparseLibrary() {
+  return ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE) ? ceres::SUITE_SPARSE
+                                                                               : ceres::EIGEN_SPARSE;
+}
+
+std::pair<SampleId, SampleId> unordered(SampleId a, SampleId b) {
+  return a < b ? std::pair(a, b) : std::pair(b, a);
+}
+
+}  // namespace
+
+EssentialGraphOptimizer::EssentialGraphOptimizer(Parameters& parameters)
+    : EssentialGraphOptimizer(readOptions(parameters)) {}
+
+EssentialGraphOptimizer::EssentialGraphOptimizer(const Options& options)
+    : options_(validated(options,
+                         [](const std::string& key) { return "ceres_essential_graph_optimizer." + key; })) {}
+
+void EssentialGraphOptimizer::registerWith(ComponentRegistry& registry) {
+  registry.add<OEComponent<EssentialGraphInput>, EssentialGraphOptimizer>(
+      "ceres_essential_graph_optimizer",
+      "SE3 pose graph of spanning tree, strong covisibility and loop edges; landmarks follow their keyframe");
+}
+
+MapEstimate EssentialGraphOptimizer::optimise(const EssentialGraphInput& input) {
+  if (!input.map) throw std::invalid_argument("ceres_essential_graph_optimizer: no map given");
+  const KeyframeMap& map = *input.map;
+  for (const C6SampleSample& c : input.loop_constraints)
+    if (!c.T_from_to)
+      throw std::invalid_argument("ceres_essential_graph_optimizer: loop constraint " +
+                                  std::to_string(c.from.value) + " -> " + std::to_string(c.to.value) +
+                                  " has no T_from_to");
+
+  // Vertices in id order, as T_world_camera blocks.
+  std::vector<const Keyframe*> keyframes;
+  keyframes.reserve(map.keyframes.size());
+  map.keyframes.forEach([&](const std::shared_ptr<const Keyframe>& k) { keyframes.push_back(k.get()); });
+  std::unordered_map<SampleId, std::size_t> index;
+  std::vector<double> poses(keyframes.size() * kPoseAmbientSize);
+  for (std::size_t i = 0; i < keyframes.size(); ++i) {
+    const SampleId id = keyframes[i]->sample.id;
+    index.emplace(id, i);
+    const auto corrected = input.corrected_poses.find(id);
+    LeftSe3Manifold::toArray(
+        corrected != input.corrected_poses.end() ? corrected->second : keyframes[i]->sample.T_world_camera,
+        &poses[i * kPoseAmbientSize]);
+  }
+  const auto pose = [&](SampleId id) { return &poses[index.at(id) * kPoseAmbientSize]; };
+
+  SampleId fixed = input.fixed;
+  if (!index.count(fixed)) {
+    fixed = keyframes.empty() ? SampleId() : keyframes.front()->sample.id;
+    for (const Keyframe* k : keyframes)
+      if (!k->parent.valid()) {
+        fixed = k->sample.id;
+        break;
+      }
+  }
+
+  ceres::Problem::Options problem_options;
+  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  LeftSe3Manifold manifold;
+  std::set<std::pair<SampleId, SampleId>> linked;
+  const auto addEdge = [&](SampleId from, SampleId to, const SE3& T_from_to) {
+    problem.AddResidualBlock(new RelativePoseCost(T_from_to), nullptr, pose(from), pose(to));
+  };
+  const auto addMapEdge = [&](const Keyframe& from, SampleId to) {
+    if (!index.count(to) || !linked.insert(unordered(from.sample.id, to)).second) return;
+    addEdge(from.sample.id, to,
+            from.sample.T_world_camera.inverse() * keyframes[index.at(to)]->sample.T_world_camera);
+  };
+  for (const C6SampleSample& c : input.loop_constraints) {
+    if (!index.count(c.from) || !index.count(c.to)) continue;
+    linked.insert(unordered(c.from, c.to));
+    addEdge(c.from, c.to, *c.T_from_to);
+  }
+  for (const Keyframe* k : keyframes) {
+    if (k->parent.valid()) addMapEdge(*k, k->parent);
+    for (const CovisibleKeyframe& c : k->covisible)
+      if (c.shared_landmarks >= options_.min_covisibility_weight) addMapEdge(*k, c.id);
+  }
+
+  MapEstimate result;
+  if (problem.NumResidualBlocks() > 0) {
+    for (std::size_t i = 0; i < keyframes.size(); ++i)
+      if (problem.HasParameterBlock(&poses[i * kPoseAmbientSize]))
+        problem.SetManifold(&poses[i * kPoseAmbientSize], &manifold);
+    if (problem.HasParameterBlock(pose(fixed))) problem.SetParameterBlockConstant(pose(fixed));
+
+    ceres::Solver::Options options;
+    options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    options.sparse_linear_algebra_library_type = sparseLibrary();
+    if (!ceres::IsSparseLinearAlgebraLibraryTypeAvailable(options.sparse_linear_algebra_library_type))
+      options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+    options.max_num_iterations = options_.iterations;
+    options.num_threads = 1;
+    options.logging_type = ceres::SILENT;
+    ceres::Solver::Summary summary;
+    ceres::Solve(options, &problem, &summary);
+    if (!summary.IsSolutionUsable())
+      throw std::runtime_error("ceres_essential_graph_optimizer: " + summary.message);
+    result.converged = summary.termination_type == ceres::CONVERGENCE;
+    result.final_cost = summary.final_cost;
+  } else {
+    result.converged = true;  // nothing to fit: the initial poses are the optimum
+  }
+
+  for (std::size_t i = 0; i < keyframes.size(); ++i)
+    result.sample_poses[keyframes[i]->sample.id] = LeftSe3Manifold::fromArray(&poses[i * kPoseAmbientSize]);
+
+  // Each keyframe's correction, T'_world_camera * T_world_camera^-1 with its map pose.
+  std::vector<SE3> corrections(keyframes.size());
+  for (std::size_t i = 0; i < keyframes.size(); ++i)
+    corrections[i] =
+        result.sample_poses[keyframes[i]->sample.id] * keyframes[i]->sample.T_world_camera.inverse();
+  map.points.forEach([&](const std::shared_ptr<const MapPoint>& point) {
+    const Landmark& landmark = point->landmark;
+    auto reference = index.find(landmark.reference_sample);
+    for (auto o = point->observations.begin(); reference == index.end() && o != point->observations.end();
+         ++o)
+      reference = index.find(o->sample);
+    result.landmark_positions[landmark.id] = reference == index.end()
+                                                 ? landmark.position_world
+                                                 : corrections[reference->second] * landmark.position_world;
+  });
+  return result;
+}
+
+}  // namespace modslam

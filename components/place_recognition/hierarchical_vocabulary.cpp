@@ -1,0 +1,423 @@
+#include "components/place_recognition/hierarchical_vocabulary.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <stdexcept>
+#include <string_view>
+#include <system_error>
+#include <utility>
+
+#include <opencv2/core.hpp>
+
+#include "components/features/orb_descriptor.hpp"
+#include "core/composition/component_registry.hpp"
+#include "core/composition/parameters.hpp"
+
+namespace modslam {
+
+// What a loader hands to the common constructor, which checks the tree: `where(node)` says where a node
+// came from in messages ("line 12 (node 11)" for text, "node 11" for YAML).
+struct HierarchicalVocabulary::LoadedTree {
+  int k = 0;
+  int levels = 0;
+  std::vector<VocabularyNode> nodes;
+  std::string source;
+  std::function<std::string(std::uint32_t)> where;
+};
+
+namespace {
+
+constexpr std::uint32_t kNoWord = std::numeric_limits<std::uint32_t>::max();
+
+[[noreturn]] void fail(const std::string& source, const std::string& what) {
+  throw std::runtime_error("vocabulary " + source + ": " + what);
+}
+
+void checkSchemes(const std::string& source, int scoring, int weighting) {
+  if (scoring != 0)
+    fail(source, "scoringType " + std::to_string(scoring) +
+                     " is not supported (only 0, L1_NORM: the score bowScore() computes)");
+  if (weighting != 0)
+    fail(source, "weightingType " + std::to_string(weighting) + " is not supported (only 0, TF_IDF)");
+}
+
+std::string readWhole(const std::filesystem::path& file) {
+  std::error_code error;
+  if (!std::filesystem::is_regular_file(file, error)) fail(file.string(), "is not a readable file");
+  std::ifstream in(file, std::ios::binary);
+  if (!in) fail(file.string(), "cannot be opened");
+  std::string content;
+  in.seekg(0, std::ios::end);
+  content.resize(static_cast<std::size_t>(in.tellg()));
+  in.seekg(0);
+  in.read(content.data(), static_cast<std::streamsize>(content.size()));
+  if (!in) fail(file.string(), "cannot be read");
+  return content;
+}
+
+bool isSpace(char c) {
+  return c == ' ' || c == '\t' || c == '\r';
+}
+
+// Splits a line into whitespace-separated fields.
+void splitFields(std::string_view line, std::vector<std::string_view>& fields) {
+  fields.clear();
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && isSpace(line[i]))
+      ++i;
+    const std::size_t start = i;
+    while (i < line.size() && !isSpace(line[i]))
+      ++i;
+    if (i > start) fields.push_back(line.substr(start, i - start));
+  }
+}
+
+template <class T>
+bool parseNumber(std::string_view field, T& value) {
+  const auto [end, error] = std::from_chars(field.data(), field.data() + field.size(), value);
+  return error == std::errc() && end == field.data() + field.size();
+}
+
+// ORB-SLAM2's ORBvoc.txt.
+HierarchicalVocabulary::LoadedTree loadText(const std::filesystem::path& file, const std::string& content) {
+  HierarchicalVocabulary::LoadedTree tree;
+  tree.source = file.string();
+  const std::string& source = tree.source;
+  std::vector<std::string_view> fields;
+  std::vector<std::size_t> node_line{0};  // line of each node (the root has none)
+  std::size_t line_number = 0;
+  std::size_t position = 0;
+  bool header_read = false;
+  while (position < content.size()) {
+    std::size_t end = content.find('\n', position);
+    if (end == std::string::npos) end = content.size();
+    const std::string_view line(content.data() + position, end - position);
+    position = end + 1;
+    ++line_number;
+    splitFields(line, fields);
+    const std::string at = "line " + std::to_string(line_number);
+    if (!header_read) {
+      int scoring = 0, weighting = 0;
+      if (fields.size() != 4 || !parseNumber(fields[0], tree.k) || !parseNumber(fields[1], tree.levels) ||
+          !parseNumber(fields[2], scoring) || !parseNumber(fields[3], weighting))
+        fail(source, at + ": expected the header 'k L scoringType weightingType' (4 integers)");
+      checkSchemes(source, scoring, weighting);
+      header_read = true;
+      tree.nodes.emplace_back();  // the root
+      continue;
+    }
+    if (fields.empty()) continue;
+    constexpr std::size_t kFields = 3 + kOrbDescriptorBytes;
+    if (fields.size() != kFields)
+      fail(source, at + ": expected " + std::to_string(kFields) +
+                       " fields (parent id, leaf flag, 32 descriptor bytes, weight), found " +
+                       std::to_string(fields.size()) +
+                       " (truncated line or a descriptor that is not 32 bytes?)");
+    VocabularyNode node;
+    int leaf = 0;
+    if (!parseNumber(fields[0], node.parent))
+      fail(source, at + ": parent id '" + std::string(fields[0]) + "'");
+    if (!parseNumber(fields[1], leaf) || (leaf != 0 && leaf != 1))
+      fail(source, at + ": leaf flag '" + std::string(fields[1]) + "' is not 0 or 1");
+    node.leaf = leaf == 1;
+    for (int b = 0; b < kOrbDescriptorBytes; ++b) {
+      unsigned value = 0;
+      if (!parseNumber(fields[2 + b], value) || value > 255)
+        fail(source, at + ": descriptor byte " + std::to_string(b) + " '" + std::string(fields[2 + b]) +
+                         "' is not an integer in [0, 255]");
+      node.descriptor[b] = static_cast<std::uint8_t>(value);
+    }
+    if (!parseNumber(fields[kFields - 1], node.weight))
+      fail(source, at + ": weight '" + std::string(fields[kFields - 1]) + "' is not a number");
+    tree.nodes.push_back(node);
+    node_line.push_back(line_number);
+  }
+  if (!header_read) fail(source, "is empty");
+  tree.where = [node_line](std::uint32_t node) {
+    return "line " + std::to_string(node_line[node]) + " (node " + std::to_string(node) + ")";
+  };
+  return tree;
+}
+
+int readInt(const cv::FileNode& parent, const char* key, const std::string& source, const std::string& at) {
+  const cv::FileNode n = parent[key];
+  if (!n.isInt()) fail(source, at + key + " is missing or not an integer");
+  return static_cast<int>(n);
+}
+
+// DBoW2's cv::FileStorage layout, plain or gzipped.
+HierarchicalVocabulary::LoadedTree loadFileStorage(const std::filesystem::path& file) {
+  HierarchicalVocabulary::LoadedTree tree;
+  tree.source = file.string();
+  const std::string& source = tree.source;
+  cv::FileStorage storage;
+  try {
+    if (!storage.open(file.string(), cv::FileStorage::READ)) fail(source, "cannot be opened as FileStorage");
+    const cv::FileNode vocabulary = storage["vocabulary"];
+    if (!vocabulary.isMap()) fail(source, "has no 'vocabulary' map");
+    tree.k = readInt(vocabulary, "k", source, "vocabulary.");
+    tree.levels = readInt(vocabulary, "L", source, "vocabulary.");
+    checkSchemes(source, readInt(vocabulary, "scoringType", source, "vocabulary."),
+                 readInt(vocabulary, "weightingType", source, "vocabulary."));
+    const cv::FileNode nodes = vocabulary["nodes"];
+    if (!nodes.isSeq()) fail(source, "vocabulary.nodes is missing or not a sequence");
+    const std::size_t count = nodes.size();
+    tree.nodes.resize(count + 1);
+    std::vector<bool> seen(count + 1, false);
+    std::vector<bool> has_children(count + 1, false);
+    for (std::size_t i = 0; i < count; ++i) {
+      const cv::FileNode n = nodes[static_cast<int>(i)];
+      const std::string at = "vocabulary.nodes[" + std::to_string(i) + "].";
+      const int id = readInt(n, "nodeId", source, at);
+      const int parent = readInt(n, "parentId", source, at);
+      if (id < 1 || std::size_t(id) > count || seen[id])
+        fail(source, at + "nodeId " + std::to_string(id) + " is a duplicate or outside [1, " +
+                         std::to_string(count) + "]");
+      if (parent < 0 || std::size_t(parent) > count)
+        fail(source,
+             at + "parentId " + std::to_string(parent) + " is outside [0, " + std::to_string(count) + "]");
+      seen[id] = true;
+      has_children[parent] = true;
+      VocabularyNode& node = tree.nodes[id];
+      node.parent = static_cast<std::uint32_t>(parent);
+      const cv::FileNode weight = n["weight"];
+      if (!weight.isReal() && !weight.isInt()) fail(source, at + "weight is missing or not a number");
+      node.weight = static_cast<double>(weight);
+      const cv::FileNode descriptor = n["descriptor"];
+      if (!descriptor.isString()) fail(source, at + "descriptor is missing or not a string");
+      std::vector<std::string_view> fields;
+      const std::string text = static_cast<std::string>(descriptor);
+      splitFields(text, fields);
+      if (fields.size() != std::size_t(kOrbDescriptorBytes))
+        fail(source, at + "descriptor has " + std::to_string(fields.size()) + " bytes, expected 32");
+      for (int b = 0; b < kOrbDescriptorBytes; ++b) {
+        unsigned value = 0;
+        if (!parseNumber(fields[b], value) || value > 255)
+          fail(source, at + "descriptor byte " + std::to_string(b) + " '" + std::string(fields[b]) +
+                           "' is not an integer in [0, 255]");
+        node.descriptor[b] = static_cast<std::uint8_t>(value);
+      }
+    }
+    for (std::size_t id = 1; id <= count; ++id)
+      tree.nodes[id].leaf = !has_children[id];
+
+    // DBoW2 numbers the words in node order; require it so that the ids survive a save() in text format.
+    const cv::FileNode words = vocabulary["words"];
+    if (!words.isSeq()) fail(source, "vocabulary.words is missing or not a sequence");
+    std::vector<std::uint32_t> leaves;
+    for (std::size_t id = 1; id <= count; ++id)
+      if (tree.nodes[id].leaf) leaves.push_back(static_cast<std::uint32_t>(id));
+    if (words.size() != leaves.size())
+      fail(source, "vocabulary.words lists " + std::to_string(words.size()) + " words but the tree has " +
+                       std::to_string(leaves.size()) + " leaves");
+    for (std::size_t i = 0; i < words.size(); ++i) {
+      const std::string at = "vocabulary.words[" + std::to_string(i) + "].";
+      const int word = readInt(words[static_cast<int>(i)], "wordId", source, at);
+      const int node = readInt(words[static_cast<int>(i)], "nodeId", source, at);
+      if (word < 0 || std::size_t(word) >= leaves.size() || leaves[word] != std::uint32_t(node))
+        fail(source, at + "word " + std::to_string(word) + " -> node " + std::to_string(node) +
+                         " does not number the leaves in node order (as DBoW2 does)");
+    }
+  } catch (const cv::Exception& e) {
+    fail(source, std::string("is not a readable FileStorage file: ") + e.what());
+  }
+  tree.where = [](std::uint32_t node) { return "node " + std::to_string(node); };
+  return tree;
+}
+
+HierarchicalVocabulary::LoadedTree loadAny(const std::filesystem::path& file) {
+  std::string content = readWhole(file);
+  const bool gzip =
+      content.size() >= 2 && std::uint8_t(content[0]) == 0x1f && std::uint8_t(content[1]) == 0x8b;
+  if (gzip || content.starts_with("%YAML")) return loadFileStorage(file);
+  return loadText(file, content);
+}
+
+}  // namespace
+
+HierarchicalVocabulary::HierarchicalVocabulary(const std::filesystem::path& file)
+    : HierarchicalVocabulary(loadAny(file)) {}
+
+// A function-try-block: what the delegated constructor throws about the file becomes a ConfigError naming
+// the key.
+HierarchicalVocabulary::HierarchicalVocabulary(Parameters& parameters) try
+    : HierarchicalVocabulary(std::filesystem::path(parameters.require<std::string>("file"))) {
+} catch (const ConfigError&) {
+  throw;
+} catch (const std::runtime_error& e) {
+  throw ConfigError(parameters.keyPath("file") + ": " + e.what());
+}
+
+HierarchicalVocabulary::HierarchicalVocabulary(int k, int levels, std::vector<VocabularyNode> nodes,
+                                               std::string source)
+    : HierarchicalVocabulary(LoadedTree{k, levels, std::move(nodes), std::move(source),
+                                        [](std::uint32_t node) { return "node " + std::to_string(node); }}) {}
+
+HierarchicalVocabulary::HierarchicalVocabulary(LoadedTree&& tree)
+    : source_(std::move(tree.source)), k_(tree.k), levels_(tree.levels), nodes_(std::move(tree.nodes)) {
+  if (k_ < 2) fail(source_, "k = " + std::to_string(k_) + ", must be at least 2");
+  if (levels_ < 1) fail(source_, "L = " + std::to_string(levels_) + ", must be at least 1");
+  if (nodes_.size() < 2 || nodes_[0].leaf) fail(source_, "the tree has no words (no nodes below the root)");
+  const std::size_t count = nodes_.size();
+  std::vector<std::uint32_t> children(count, 0);
+  std::vector<int> depth(count, 0);
+  for (std::size_t i = 1; i < count; ++i) {
+    const VocabularyNode& node = nodes_[i];
+    const auto id = static_cast<std::uint32_t>(i);
+    if (node.parent >= id)
+      fail(source_, tree.where(id) + ": parent id " + std::to_string(node.parent) +
+                        " is not an earlier node (ids must grow from parent to child)");
+    if (nodes_[node.parent].leaf)
+      fail(source_, tree.where(id) + ": parent " + std::to_string(node.parent) + " is a leaf");
+    if (++children[node.parent] > std::uint32_t(k_))
+      fail(source_, tree.where(id) + ": node " + std::to_string(node.parent) +
+                        " has more than k = " + std::to_string(k_) + " children");
+    depth[i] = depth[node.parent] + 1;
+    if (depth[i] > levels_)
+      fail(source_, tree.where(id) + ": depth " + std::to_string(depth[i]) +
+                        " exceeds L = " + std::to_string(levels_));
+    if (!std::isfinite(node.weight) || node.weight < 0)
+      fail(source_, tree.where(id) + ": weight " + std::to_string(node.weight) + " is not finite and >= 0");
+  }
+  for (std::size_t i = 0; i < count; ++i)
+    if (!nodes_[i].leaf && children[i] == 0)
+      fail(source_, (i == 0 ? std::string("the root") : tree.where(static_cast<std::uint32_t>(i))) +
+                        " is an inner node without children (truncated file?)");
+
+  child_begin_.assign(count + 1, 0);
+  for (std::size_t i = 0; i < count; ++i)
+    child_begin_[i + 1] = child_begin_[i] + children[i];
+  child_index_.resize(count - 1);
+  child_bits_.resize(count - 1);
+  std::vector<std::uint32_t> fill(child_begin_.begin(), child_begin_.end() - 1);
+  node_word_.assign(count, kNoWord);
+  for (std::size_t i = 1; i < count; ++i) {
+    const std::uint32_t slot = fill[nodes_[i].parent]++;
+    child_index_[slot] = static_cast<std::uint32_t>(i);
+    std::memcpy(child_bits_[slot].data(), nodes_[i].descriptor.data(), kOrbDescriptorBytes);
+    if (nodes_[i].leaf) {
+      node_word_[i] = static_cast<std::uint32_t>(word_nodes_.size());
+      word_nodes_.push_back(static_cast<std::uint32_t>(i));
+      word_weight_.push_back(nodes_[i].weight);
+    }
+  }
+}
+
+WordId HierarchicalVocabulary::quantise(const std::uint8_t* descriptor) const {
+  Bits query;
+  std::memcpy(query.data(), descriptor, kOrbDescriptorBytes);
+  std::uint32_t node = 0;
+  while (child_begin_[node] != child_begin_[node + 1]) {
+    const std::uint32_t begin = child_begin_[node];
+    const std::uint32_t end = child_begin_[node + 1];
+    std::uint32_t best = begin;
+    int best_distance = std::numeric_limits<int>::max();
+    for (std::uint32_t c = begin; c < end; ++c) {
+      const Bits& bits = child_bits_[c];
+      const int distance = std::popcount(bits[0] ^ query[0]) + std::popcount(bits[1] ^ query[1]) +
+                           std::popcount(bits[2] ^ query[2]) + std::popcount(bits[3] ^ query[3]);
+      if (distance < best_distance) {
+        best_distance = distance;
+        best = c;
+      }
+    }
+    node = child_index_[best];
+  }
+  return WordId(node_word_[node]);
+}
+
+FeatureSet HierarchicalVocabulary::extract(const FeatureSet& features) {
+  if (features.descriptor_kind != kOrbDescriptorKind)
+    throw std::invalid_argument("dbow2_vocabulary: descriptors are '" + features.descriptor_kind +
+                                "', expected '" + std::string(kOrbDescriptorKind) + "'");
+  const cv::Mat& d = features.descriptors;
+  if (d.rows != static_cast<int>(features.size()) ||
+      (d.rows > 0 && (d.type() != CV_8UC1 || d.cols != kOrbDescriptorBytes)))
+    throw std::invalid_argument("dbow2_vocabulary: expected one 32-byte CV_8UC1 descriptor row per keypoint");
+  FeatureSet out = features;
+  out.words.resize(features.size());
+  for (int i = 0; i < d.rows; ++i)
+    out.words[i] = quantise(d.ptr<std::uint8_t>(i));
+  return out;
+}
+
+double HierarchicalVocabulary::wordWeight(WordId word) const {
+  if (!word.valid() || word.value >= word_weight_.size())
+    throw std::invalid_argument("dbow2_vocabulary: word " + std::to_string(word.value) + " is not in " +
+                                source_);
+  return word_weight_[word.value];
+}
+
+BowVector HierarchicalVocabulary::bagOfWords(const FeatureSet& with_words) const {
+  std::vector<std::uint32_t> words;
+  words.reserve(with_words.words.size());
+  for (const WordId w : with_words.words) {
+    if (!w.valid()) continue;
+    if (w.value >= word_weight_.size())
+      throw std::invalid_argument("dbow2_vocabulary: word " + std::to_string(w.value) + " is not in " +
+                                  source_);
+    words.push_back(static_cast<std::uint32_t>(w.value));
+  }
+  std::sort(words.begin(), words.end());
+  BowVector bow;
+  double total = 0;
+  for (std::size_t i = 0; i < words.size();) {
+    std::size_t j = i;
+    while (j < words.size() && words[j] == words[i])
+      ++j;
+    const double weight = double(j - i) * word_weight_[words[i]];
+    if (weight > 0) {
+      bow.emplace_back(WordId(words[i]), static_cast<float>(weight));
+      total += weight;
+    }
+    i = j;
+  }
+  for (auto& entry : bow)
+    entry.second = static_cast<float>(entry.second / total);
+  return bow;
+}
+
+std::string HierarchicalVocabulary::description() const {
+  return "dbow2_vocabulary: k=" + std::to_string(k_) + " L=" + std::to_string(levels_) + ", " +
+         std::to_string(wordCount()) + " words, from " + source_;
+}
+
+void HierarchicalVocabulary::save(const std::filesystem::path& file) const {
+  std::string out = std::to_string(k_) + " " + std::to_string(levels_) + " 0 0\n";
+  out.reserve(nodes_.size() * 120);
+  char buffer[64];
+  for (std::size_t i = 1; i < nodes_.size(); ++i) {
+    const VocabularyNode& node = nodes_[i];
+    out += std::to_string(node.parent);
+    out += node.leaf ? " 1" : " 0";
+    for (const std::uint8_t byte : node.descriptor) {
+      out += ' ';
+      out += std::to_string(byte);
+    }
+    out += ' ';
+    // Shortest representation that reads back to the same double.
+    const auto result = std::to_chars(buffer, buffer + sizeof(buffer), node.weight);
+    out.append(buffer, result.ptr);
+    out += '\n';
+  }
+  std::ofstream stream(file, std::ios::binary | std::ios::trunc);
+  stream.write(out.data(), static_cast<std::streamsize>(out.size()));
+  stream.close();
+  if (!stream) fail(file.string(), "cannot be written");
+}
+
+void HierarchicalVocabulary::registerWith(ComponentRegistry& registry) {
+  registry.add<VisualVocabulary, HierarchicalVocabulary>(
+      "dbow2_vocabulary",
+      "F (visual words): trained DBoW2 / ORB-SLAM2 vocabulary (ORBvoc.txt or FileStorage .yml[.gz]), tf-idf, "
+      "L1 score");
+}
+
+}  // namespace modslam

@@ -1,0 +1,133 @@
+// IncrementalVocabulary — role F (visual words): a flat vocabulary of ORB words that grows from the keyframes
+// it learns, as RTAB-Map's does; it needs no trained file, so it is the composition's default.
+// Registered as "incremental_vocabulary" (for the VisualVocabulary interface).
+//
+//   inputs:     FeatureSet with orb256 descriptors (extract, learn); a FeatureSet with words (bagOfWords).
+//   output:     the FeatureSet with `words` filled: each descriptor's nearest word found within
+//               new_word_distance, else an invalid WordId (extract) or a new word whose descriptor is that
+//               descriptor (learn); the tf-idf bag of words (count x idf, L1-normalised, sorted by word;
+//               invalid words and words of idf 0 are left out).
+//   parameters: new_word_distance (50 of 256 bits): a descriptor farther than this from every word makes
+//               a new word. 50 is ORB-SLAM2's TH_LOW, the distance it accepts for two observations of the
+//               same point: a new view of a known point then finds that point's word, while unrelated ORB
+//               descriptors (typically 80-128 bits apart) do not merge. Larger values merge distinct
+//               points into one word (less discriminative bags), smaller ones create a new word on every
+//               view change, so a revisited place shares few words with its first visit.
+//               branching (16), leaf_size (128), max_checks (256): the index, below.
+//
+// Words keep the descriptor that created them and their id forever (ids are stored in keyframe databases;
+// no centroid drift, so a word means the same in every bag computed from it). Document frequencies count,
+// per learned feature set, the words it contains; idf = log(N / n_w) over the N learned sets, so a word seen
+// in every keyframe weighs 0 and drops out. A bag computed earlier keeps the idf of its time, as a keyframe
+// database storing bags does.
+//
+// Index: a growing hierarchical k-medians tree of the words (OBIndex2 of iBoW-LCD; searched as FLANN's
+// hierarchical clustering index). Internal nodes have up to `branching` children, each with a binary
+// centroid (the bitwise majority of its words when it was made, then fixed); leaves hold up to `leaf_size`
+// words, with a copy of their descriptors stored contiguously for the scan. A new word descends to the leaf
+// of the nearest centroid at every level; a leaf that exceeds leaf_size is split by k-medians (k =
+// branching; k-means++ seeds from a generator seeded by the node id, 5 Lloyd iterations, then every word
+// assigned to its nearest final centroid; empty clusters dropped) into children below it. A query descends
+// the same way, scanning the leaf it reaches and queuing every other child it passes by its centroid
+// distance; it then descends again from the closest queued node (of any level), and so on until it has
+// compared max_checks words (whole leaves, so slightly more). Cost: the centroids on a few paths plus about
+// max_checks words, bounded whatever the number of words; memory about 70 bytes per word.
+//
+// Why: the previous multi-index hashing index assumed uniformly distributed substrings; ORB's are not, so
+// its buckets grew with the vocabulary (100 ms per keyframe at 58k words). A tree adapts to the descriptor
+// distribution by construction, and growing it leaf by leaf needs no rebuild. branching 16 and leaf_size
+// 128 keep it 3-4 levels deep at 100k words, with leaves of ~20 words, so the budget visits about a dozen
+// neighbouring leaves. Every word lies on the greedy path of its own descriptor (centroids never move;
+// insertion, splits and queries use the same nearest-centroid rule, ties to the first child), so a learned
+// descriptor always finds its own word again (distance 0) and never makes a duplicate of it.
+// The approximation: a query whose nearest word lies in a branch the budget does not reach gets a farther
+// word or none (extract), or (learn) creates a near-duplicate word. Binary k-medians clusters separate ORB
+// descriptors poorly (a centroid is ~90-110 bits from its words), so recall per check is modest; tried and
+// rejected: covering-radius pruning (and with it an exact mode) prunes almost nothing in 256-bit space
+// (exact search cost as much as brute force: 28 ms per keyframe at 14k words), and 2 or 4 trees with other
+// seeds searched together gave the same recall per millisecond as one tree with more checks. Raise
+// max_checks to trade time for recall (figures below). Ties between words at the same distance go to the
+// smaller word id among the words compared.
+//
+// Thread safety (as VisualVocabulary requires): a std::shared_mutex; learn() holds it exclusively for the
+// whole feature set (its later descriptors see the words its earlier ones created), every other method
+// shares it.
+//
+// Measured (Release, AMD EPYC, 2 cores shared with other work; 7-Scenes ORB features, orb_extractor 1000
+// features, 8 levels, scale 1.2, FAST 20/7, every third of 1000 frames as a keyframe; defaults; recall
+// against a brute-force scan of the same vocabulary, measured on every tenth keyframe before learning it):
+// MEASURED_FIGURES
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <shared_mutex>
+#include <string>
+#include <vector>
+
+#include "components/place_recognition/visual_vocabulary.hpp"
+
+namespace modslam {
+
+class ComponentRegistry;
+class Parameters;
+
+class IncrementalVocabulary : public VisualVocabulary {
+ public:
+  struct Options {
+    int new_word_distance = 50;
+    int branching = 16;    // children of a split leaf
+    int leaf_size = 128;   // a leaf holding more words is split
+    int max_checks = 256;  // words compared per query (at least)
+  };
+  // Both throw ConfigError naming the key for new_word_distance outside [0, 255], branching outside
+  // [2, 64], leaf_size below branching, max_checks below 1.
+  explicit IncrementalVocabulary(const Options& options);
+  explicit IncrementalVocabulary(Parameters& parameters);
+
+  // Nearest word found within new_word_distance per descriptor, invalid where there is none; no growth.
+  // Throws std::invalid_argument for descriptors that are not orb256.
+  FeatureSet extract(const FeatureSet& features) override;
+  // Grows the vocabulary from `features` (new words, document frequencies), then returns their words.
+  FeatureSet learn(const FeatureSet& features) override;
+  // Throws std::invalid_argument for a (valid) word id the vocabulary does not have.
+  BowVector bagOfWords(const FeatureSet& with_words) const override;
+  std::size_t wordCount() const override;
+  std::string description() const override;
+
+  // log(N / n_w) over the N learned feature sets; throws std::invalid_argument for an unknown word.
+  double idf(WordId word) const;
+  std::size_t documentCount() const;
+  const Options& options() const { return options_; }
+
+  static void registerWith(ComponentRegistry& registry);
+
+ private:
+  using Bits = std::array<std::uint64_t, 4>;
+  static constexpr std::uint32_t kNone = 0xffffffffu;
+
+  struct Node {
+    Bits centroid{};
+    std::vector<std::uint32_t> children;  // internal node: child node ids (empty for a leaf)
+    std::vector<std::uint32_t> words;     // leaf: word ids
+    std::vector<Bits> bits;               // leaf: their descriptors, in the same order
+  };
+  struct Queued {
+    int distance;  // from the query to the node's centroid
+    std::uint32_t node;
+  };
+
+  void checkInput(const FeatureSet& features) const;
+  // Nearest word within new_word_distance (kNone if none found); caller holds the mutex. `queue` is scratch.
+  std::uint32_t nearest(const Bits& query, std::vector<Queued>& queue) const;
+  void insert(const Bits& word);
+  void split(std::uint32_t leaf);
+
+  Options options_;
+  mutable std::shared_mutex mutex_;
+  std::vector<std::uint32_t> document_frequency_;  // one per word: the word count
+  std::uint64_t documents_ = 0;
+  std::vector<Node> nodes_;  // nodes_[0] is the root (a leaf until the first split)
+};
+
+}  // namespace modslam

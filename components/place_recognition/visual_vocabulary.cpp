@@ -1,0 +1,30 @@
+#include "components/place_recognition/visual_vocabulary.hpp"
+
+#include <cmath>
+
+namespace modslam {
+
+// A merge over the two word-sorted vectors, as DBoW2's L1 scoring does: only words present in both
+// contribute, since for L1-normalised vectors 1 - 0.5 * |a - b|_1 = 0.5 * sum over common words of
+// (|a_w| + |b_w| - |a_w - b_w|).
+double bowScore(const BowVector& a, const BowVector& b) {
+  double common = 0;
+  auto ia = a.begin();
+  auto ib = b.begin();
+  while (ia != a.end() && ib != b.end()) {
+    if (ia->first < ib->first) {
+      ++ia;
+    } else if (ib->first < ia->first) {
+      ++ib;
+    } else {
+      const double va = ia->second;
+      const double vb = ib->second;
+      common += std::abs(va) + std::abs(vb) - std::abs(va - vb);
+      ++ia;
+      ++ib;
+    }
+  }
+  return 0.5 * common;
+}
+
+}  // namespace modslam

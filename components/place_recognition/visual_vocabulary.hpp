@@ -1,0 +1,41 @@
+// The interface of role F's visual-word components: quantise ORB descriptors into the words of a vocabulary
+// and weigh a keyframe's words into a bag-of-words vector. Two kinds sit behind it: a trained hierarchical
+// vocabulary loaded from a file (DBoW2 / ORB-SLAM2 formats) and an incremental one that grows from the
+// keyframes it is shown (RTAB-Map's approach; needs no file). Place recognition (the keyframe database, loop
+// detection, relocalisation) only sees this interface.
+//
+// Thread safety: every const method may run concurrently with each other and with learn() (the loop-closing
+// thread learns, the tracking thread quantises a lost frame for relocalisation).
+#pragma once
+
+#include <cstddef>
+#include <string>
+
+#include "core/entities/feature.hpp"
+#include "core/entities/sample.hpp"
+#include "core/roles/roles.hpp"
+
+namespace modslam {
+
+class VisualVocabulary : public FComponent<FeatureSet> {
+ public:
+  // A copy of `features` with `words` filled, one per keypoint: the nearest word of each descriptor.
+  // Throws std::invalid_argument for descriptors the vocabulary does not understand (not orb256).
+  FeatureSet extract(const FeatureSet& features) override = 0;
+
+  // Like extract(), for a keyframe that becomes part of the database: an incremental vocabulary first grows
+  // from it (new words for descriptors far from every word, document frequencies). A trained vocabulary only
+  // quantises.
+  virtual FeatureSet learn(const FeatureSet& features) = 0;
+
+  // The tf-idf bag of words of a feature set whose `words` are filled, L1-normalised, sorted by word.
+  virtual BowVector bagOfWords(const FeatureSet& with_words) const = 0;
+
+  virtual std::size_t wordCount() const = 0;
+  virtual std::string description() const = 0;  // for logs: kind, size, source file
+};
+
+// DBoW2's L1 score of two L1-normalised bag-of-words vectors: 1 - 0.5 * |a - b|_1, in [0, 1] (1: identical).
+double bowScore(const BowVector& a, const BowVector& b);
+
+}  // namespace modslam

@@ -1,0 +1,291 @@
+#include "services/loop_closing/loop_closer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <unordered_map>
+#include <unordered_set>
+
+#include "components/tracking/projection_matcher.hpp"
+#include "core/logging/log.hpp"
+#include "core/timing/stopwatch.hpp"
+#include "services/mapping/adjustment_problem.hpp"
+
+namespace modslam {
+
+namespace {
+constexpr std::size_t kKeptReports = 20000;  // a service runs for days; benchmarks read far fewer
+
+template <class Report>
+void keep(std::vector<Report>& reports, Report report) {
+  if (reports.size() >= kKeptReports) reports.erase(reports.begin(), reports.begin() + kKeptReports / 10);
+  reports.push_back(std::move(report));
+}
+}  // namespace
+
+std::optional<LoopClosingSlots> LoopClosingSlots::fromComposition(Composition& c,
+                                                                  const ComponentRegistry& r) {
+  if (!c.hasSlot("loop_closing", "vocabulary")) return std::nullopt;
+  LoopClosingSlots s;
+  s.vocabulary = r.create<VisualVocabulary>(c.slot("loop_closing", "vocabulary"));
+  s.database = r.create<KeyframeDatabase>(c.slot("loop_closing", "database"));
+  s.detector = r.create<CComponent<LoopDetectionInput, C6SampleSample>>(c.slot("loop_closing", "detector"));
+  s.verifier =
+      r.create<CComponent<LoopVerificationInput, C6SampleSample>>(c.slot("loop_closing", "verifier"));
+  if (c.hasSlot("loop_closing", "fuser"))
+    s.fuser = r.create<CComponent<LandmarkFusionInput, C2FeatureLandmark>>(c.slot("loop_closing", "fuser"));
+  s.graph_optimizer = r.create<OEComponent<EssentialGraphInput>>(c.slot("loop_closing", "graph_optimizer"));
+  if (c.hasSlot("loop_closing", "global_bundle_adjuster"))
+    s.global_bundle_adjuster =
+        r.create<OEComponent<LocalBundleAdjustmentInput>>(c.slot("loop_closing", "global_bundle_adjuster"));
+  return s;
+}
+
+LoopClosingSettings LoopClosingSettings::fromParameters(Parameters& p) {
+  LoopClosingSettings s;
+  const auto non_negative = [](const int& v) { return v >= 0; };
+  s.min_map_keyframes = p.get<int>("min_map_keyframes", s.min_map_keyframes, non_negative, "non-negative");
+  s.min_keyframes_between_loops =
+      p.get<int>("min_keyframes_between_loops", s.min_keyframes_between_loops, non_negative, "non-negative");
+  s.min_loop_edge_matches = p.get<int>(
+      "min_loop_edge_matches", s.min_loop_edge_matches, [](const int& v) { return v > 0; }, "positive");
+  s.thread_priority = p.get<std::string>(
+      "thread_priority", s.thread_priority,
+      [](const std::string& v) { return v == "idle" || v == "low" || v == "normal"; }, "idle, low or normal");
+  return s;
+}
+
+LoopCloser::LoopCloser(LoopClosingSlots slots, LoopClosingSettings settings, MappingCamera camera,
+                       std::shared_ptr<const KeyframeMapStore> store,
+                       std::function<void(MapChange)> submit_correction)
+    : slots_(std::move(slots)),
+      settings_(std::move(settings)),
+      camera_(camera),
+      store_(std::move(store)),
+      submit_correction_(std::move(submit_correction)) {}
+
+bool LoopCloser::process(SampleId id) {
+  Stopwatch total, step;
+  const auto snapshot = store_->snapshot();
+  const KeyframeMap& map = snapshot->value;
+  if (last_seen_) {
+    const MapDifference changed = difference(last_seen_->value, map);
+    for (const SampleId removed : changed.keyframes_removed)
+      slots_.database->erase(removed);
+  }
+  last_seen_ = snapshot;
+  const auto keyframe = map.keyframe(id);
+  if (!keyframe || !keyframe->sample.features) return false;  // culled before it got here
+
+  PlaceRecognitionReport place;
+  place.keyframe = id;
+  const FeatureSet words = slots_.vocabulary->learn(*keyframe->sample.features);
+  const BowVector bow = slots_.vocabulary->bagOfWords(words);
+  place.words_ms = step.lapMs();
+
+  CorrespondenceSet<C6SampleSample> hypotheses;
+  const bool far_from_last_loop =
+      !last_loop_ || id.value >= last_loop_->value + std::uint64_t(settings_.min_keyframes_between_loops);
+  if (int(map.keyframes.size()) >= settings_.min_map_keyframes && far_from_last_loop) {
+    const auto index = slots_.database->snapshot();
+    const auto shared = slots_.database->match({&index->value, &bow});
+    hypotheses = slots_.detector->match({&map, &index->value, id, &bow, &shared});
+  }
+  place.hypotheses = static_cast<int>(hypotheses.size());
+  place.detection_ms = step.lapMs();
+  slots_.database->add(id, bow);
+  place.total_ms = total.lapMs();
+  {
+    std::lock_guard lock(reports_mutex_);
+    keep(place_reports_, place);
+  }
+  if (hypotheses.empty()) return false;
+
+  Stopwatch correction;
+  LoopVerificationInput verification{&map, id, {}, camera_.camera, camera_.bf};
+  for (const auto& hypothesis : hypotheses)
+    verification.candidates.push_back(hypothesis.to);
+  const auto constraints = slots_.verifier->match(verification);
+  LoopClosureReport report;
+  report.current = id;
+  report.stamp = keyframe->sample.stamp;
+  report.verification_ms = correction.lapMs();
+  if (constraints.empty()) {
+    log::get("loop_closing")
+        ->debug("keyframe {}: {} loop hypotheses, none verified", id.value, hypotheses.size());
+    return false;
+  }
+  if (!close(map, constraints.items.front(), report)) return false;
+  report.total_ms = report.verification_ms + report.fusion_ms + report.optimisation_ms;
+  log::get("loop_closing")
+      ->info(
+          "loop closed: keyframe {} <-> {} ({} inliers); moved {:.3f} m / {:.2f} deg; fused {} landmarks, "
+          "{} loop edges; essential graph of {} keyframes {:.1f} ms, total {:.1f} ms",
+          id.value, report.loop.value, report.inliers, report.correction_m, report.correction_deg,
+          report.landmarks_fused, report.loop_edges, report.keyframes, report.optimisation_ms,
+          report.total_ms);
+  std::lock_guard lock(reports_mutex_);
+  keep(loop_reports_, report);
+  return true;
+}
+
+bool LoopCloser::close(const KeyframeMap& map, const C6SampleSample& constraint, LoopClosureReport& report) {
+  Stopwatch step;
+  const auto current = map.keyframe(constraint.from);
+  const auto loop = map.keyframe(constraint.to);
+  if (!current || !loop || !constraint.T_from_to) return false;
+  report.loop = constraint.to;
+  report.inliers = static_cast<int>(constraint.weight);
+  report.keyframes = map.keyframes.size();
+
+  // Feed-forward: the current keyframe where the loop says it is, its neighbourhood moved rigidly with it.
+  const SE3 corrected_current = loop->sample.T_world_camera * constraint.T_from_to->inverse();
+  const SE3 delta = corrected_current * current->sample.T_world_camera.inverse();
+  report.correction_m =
+      (corrected_current.translation() - current->sample.T_world_camera.translation()).norm();
+  report.correction_deg = delta.rotationAngle() * 180 / M_PI;
+  std::vector<SampleId> neighbourhood{constraint.from};
+  for (const CovisibleKeyframe& neighbour : current->covisible)
+    neighbourhood.push_back(neighbour.id);
+  std::unordered_set<SampleId> in_neighbourhood(neighbourhood.begin(), neighbourhood.end());
+  EssentialGraphInput graph;
+  graph.map = &map;
+  graph.fixed = constraint.to;
+  for (const SampleId k : neighbourhood)
+    if (const auto keyframe = map.keyframe(k))
+      graph.corrected_poses[k] = delta * keyframe->sample.T_world_camera;
+
+  // Loop fusion: the loop side's landmarks projected into each corrected neighbourhood keyframe. A match is
+  // the same point seen before the drift: the neighbourhood's landmark is replaced by the loop side's, or
+  // the feature gains the observation; the pairs of keyframes it links become loop edges.
+  MapChange change;
+  change.loop_correction = true;
+  std::vector<SampleId> loop_side{constraint.to};
+  for (const CovisibleKeyframe& neighbour : loop->covisible)
+    if (!in_neighbourhood.count(neighbour.id)) loop_side.push_back(neighbour.id);
+  std::vector<ProjectionCandidate> candidates;
+  std::unordered_set<LandmarkId> gathered;
+  for (const SampleId k : loop_side)
+    if (const auto keyframe = map.keyframe(k))
+      for (const LandmarkId lid : *keyframe->landmarks)
+        if (const MapPoint* point = map.points.find(lid); point && gathered.insert(lid).second)
+          candidates.push_back(projectionCandidate(point->landmark));
+  std::map<std::pair<SampleId, SampleId>, int>
+      links;  // (neighbourhood keyframe, loop-side keyframe) -> matches
+  std::unordered_set<LandmarkId> replaced;
+  if (slots_.fuser)
+    for (const SampleId k : neighbourhood) {
+      const auto target = map.keyframe(k);
+      if (!target) continue;
+      LandmarkFusionInput input;
+      input.features = target->sample.features.get();
+      input.camera = &camera_.camera;
+      input.bf = camera_.bf;
+      input.T_world_camera = graph.corrected_poses.at(k);
+      input.candidates = &candidates;
+      for (const C2FeatureLandmark& m : slots_.fuser->match(input)) {
+        const MapPoint* loop_point = map.points.find(m.landmark);
+        if (!loop_point) continue;
+        const LandmarkId existing = (*target->landmarks)[m.feature];
+        if (!existing.valid()) {
+          change.added_observations.push_back({m.landmark, k, m.feature});
+          ++report.observations_added;
+        } else if (existing != m.landmark && !gathered.count(existing) && replaced.insert(existing).second) {
+          change.fusions.push_back({m.landmark, existing});
+          ++report.landmarks_fused;
+        } else {
+          continue;
+        }
+        for (const auto& observation : loop_point->observations)
+          ++links[{k, observation.sample}];
+      }
+    }
+  report.fusion_ms = step.lapMs();
+
+  std::vector<C6SampleSample> edges = loop_constraints_;
+  edges.push_back(constraint);
+  for (const auto& [pair, matches] : links) {
+    const auto& [from, to] = pair;
+    if (matches < settings_.min_loop_edge_matches || (from == constraint.from && to == constraint.to))
+      continue;
+    const auto other = map.keyframe(to);
+    if (!other) continue;
+    C6SampleSample edge{from,
+                        to,
+                        C6SampleSample::Kind::kLoopConstraint,
+                        double(matches),
+                        graph.corrected_poses.at(from).inverse() * other->sample.T_world_camera,
+                        std::nullopt};
+    edges.push_back(edge);
+    ++report.loop_edges;
+  }
+  graph.loop_constraints = edges;
+  const MapEstimate estimate = slots_.graph_optimizer->optimise(graph);
+  report.optimisation_ms = step.lapMs();
+  for (const auto& [k, pose] : estimate.sample_poses)
+    change.keyframe_poses.push_back({k, pose});
+  for (const auto& [l, position] : estimate.landmark_positions)
+    if (!replaced.count(l)) change.landmark_positions.push_back({l, position});
+  loop_constraints_.push_back(constraint);
+  last_loop_ = constraint.from;
+  if (slots_.global_bundle_adjuster) global_adjustment_epoch_ = map.correction_epoch + 1;
+  submit_correction_(std::move(change));
+  return true;
+}
+
+bool LoopCloser::globalAdjustmentDue() const {
+  return global_adjustment_epoch_ && store_->snapshot()->value.correction_epoch >= *global_adjustment_epoch_;
+}
+
+void LoopCloser::adjustGlobally() {
+  if (!globalAdjustmentDue()) return;
+  global_adjustment_epoch_.reset();
+  Stopwatch watch;
+  const auto snapshot = store_->snapshot();
+  const KeyframeMap& map = snapshot->value;
+  std::vector<SampleId> all;
+  map.keyframes.forEach([&](const auto& keyframe) { all.push_back(keyframe->sample.id); });
+  LocalBundleAdjustmentInput input = adjustmentProblem(map, all, camera_.camera, camera_.bf);
+  input.abort = &interrupt_;
+  const MapEstimate estimate = slots_.global_bundle_adjuster->optimise(input);
+  MapChange change;
+  change.loop_correction = true;
+  for (const auto& [k, pose] : estimate.sample_poses)
+    change.keyframe_poses.push_back({k, pose});
+  for (const auto& [l, position] : estimate.landmark_positions)
+    change.landmark_positions.push_back({l, position});
+  change.removed_observations = estimate.rejected_observations;
+  const double ms = watch.lapMs();
+  log::get("loop_closing")
+      ->info("global BA of {} keyframes, {} landmarks: {:.0f} ms{}", all.size(), input.landmarks.size(), ms,
+             estimate.interrupted ? " (interrupted)" : "");
+  {
+    std::lock_guard lock(reports_mutex_);
+    if (!loop_reports_.empty()) {
+      LoopClosureReport& report = loop_reports_.back();
+      report.global_adjustment_ms = ms;
+      report.global_adjustment_keyframes = all.size();
+      report.global_adjustment_landmarks = input.landmarks.size();
+      report.global_adjustment_interrupted = estimate.interrupted;
+    }
+  }
+  submit_correction_(std::move(change));
+}
+
+void LoopCloser::cancelGlobalAdjustment() {
+  if (!global_adjustment_epoch_) return;
+  log::get("loop_closing")->warn("the loop correction did not reach the map; no global BA after it");
+  global_adjustment_epoch_.reset();
+}
+
+std::vector<PlaceRecognitionReport> LoopCloser::placeRecognitionReports() const {
+  std::lock_guard lock(reports_mutex_);
+  return place_reports_;
+}
+
+std::vector<LoopClosureReport> LoopCloser::loopClosureReports() const {
+  std::lock_guard lock(reports_mutex_);
+  return loop_reports_;
+}
+
+}  // namespace modslam

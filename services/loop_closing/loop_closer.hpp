@@ -1,0 +1,129 @@
+// The loop-closing group's per-keyframe logic (ORB-SLAM2-style), built only from the components in its
+// slots: visual words (F) -> keyframe database lookup (C3) -> loop hypotheses (C6) -> geometric verification
+// (C6 constraint) -> feed-forward correction of the current neighbourhood -> loop fusion (C2 -> C4) ->
+// essential-graph optimisation (OE). It reads map versions only; the correction leaves as one MapChange
+// batch for the mapping thread (the store's single writer), which makes it one new map version.
+//
+// Keyframes arrive after the mapping group has processed them. A loop is looked for only once the map has
+// min_map_keyframes and at least min_keyframes_between_loops after the last closed one (the groups around a
+// fresh loop are still changing). The database learns every keyframe, so relocalisation can query it.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "components/loop_closing/loop_closing_inputs.hpp"
+#include "components/mapping/mapping_inputs.hpp"
+#include "components/place_recognition/keyframe_database.hpp"
+#include "components/place_recognition/loop_detector.hpp"
+#include "components/place_recognition/visual_vocabulary.hpp"
+#include "components/storage/map_change.hpp"
+#include "core/composition/component_registry.hpp"
+#include "core/composition/composition.hpp"
+#include "services/mapping/local_mapper.hpp"
+
+namespace modslam {
+
+// The slots of the `loop_closing` section. A composition without the section has no loop closing (and the
+// tracker relocalises against its newest keyframes).
+struct LoopClosingSlots {
+  std::shared_ptr<VisualVocabulary> vocabulary;
+  std::shared_ptr<KeyframeDatabase> database;
+  std::shared_ptr<CComponent<LoopDetectionInput, C6SampleSample>> detector;
+  std::shared_ptr<CComponent<LoopVerificationInput, C6SampleSample>> verifier;
+  std::shared_ptr<CComponent<LandmarkFusionInput, C2FeatureLandmark>> fuser;  // optional: no loop fusion
+  std::shared_ptr<OEComponent<EssentialGraphInput>> graph_optimizer;
+  // Optional: after each correction has landed, a bundle adjustment of the whole map (ORB-SLAM2's global BA).
+  std::shared_ptr<OEComponent<LocalBundleAdjustmentInput>> global_bundle_adjuster;
+
+  static std::optional<LoopClosingSlots> fromComposition(Composition& composition,
+                                                         const ComponentRegistry& registry);
+};
+
+struct LoopClosingSettings {
+  int min_map_keyframes = 10;
+  int min_keyframes_between_loops = 10;
+  // Matches between the corrected current neighbourhood and the loop side that make a pair of keyframes a
+  // loop edge of the essential graph (the store's covisibility threshold).
+  int min_loop_edge_matches = 15;
+  std::string thread_priority = "idle";
+
+  static LoopClosingSettings fromParameters(Parameters& parameters);
+};
+
+// Place recognition of one keyframe.
+struct PlaceRecognitionReport {
+  SampleId keyframe;
+  double words_ms = 0;      // vocabulary: words and bag of words (and learning, when incremental)
+  double detection_ms = 0;  // database lookup and loop hypotheses
+  double total_ms = 0;      // the above and adding the keyframe to the database
+  int hypotheses = 0;
+};
+
+// One loop that passed verification.
+struct LoopClosureReport {
+  SampleId current, loop;
+  double stamp = 0;            // of the current keyframe
+  double verification_ms = 0;  // all hypotheses of this keyframe
+  double fusion_ms = 0;        // feed-forward correction and loop fusion
+  double optimisation_ms = 0;  // essential graph
+  double total_ms = 0;         // verification to the correction batch queued
+  int inliers = 0;             // of the accepted constraint
+  int landmarks_fused = 0, observations_added = 0, loop_edges = 0;
+  std::size_t keyframes = 0;                    // in the map version corrected
+  double correction_m = 0, correction_deg = 0;  // how far the current keyframe moved
+  // The global BA that followed (when composed): its time, size and whether a stop interrupted it.
+  double global_adjustment_ms = 0;
+  std::size_t global_adjustment_keyframes = 0, global_adjustment_landmarks = 0;
+  bool global_adjustment_interrupted = false;
+};
+
+class LoopCloser {
+ public:
+  LoopCloser(LoopClosingSlots slots, LoopClosingSettings settings, MappingCamera camera,
+             std::shared_ptr<const KeyframeMapStore> store, std::function<void(MapChange)> submit_correction);
+
+  // One keyframe the mapping group has processed. Returns true when it closed a loop.
+  bool process(SampleId keyframe);
+
+  // A global BA is due once the last correction is in the map (its batch queued by process() has been
+  // applied); adjustGlobally() then runs it on the latest version and queues the result as one more
+  // correction batch, so whatever mapping added meanwhile follows it.
+  bool globalAdjustmentDue() const;
+  bool globalAdjustmentPending() const { return global_adjustment_epoch_.has_value(); }
+  void adjustGlobally();
+  void cancelGlobalAdjustment();  // the correction never landed (mapping failed on it); logged
+  // Makes a running global BA stop at its last accepted iterate (shutdown); safe from any thread.
+  void interrupt() { interrupt_.store(true); }
+
+  const VisualVocabulary& vocabulary() const { return *slots_.vocabulary; }
+  const KeyframeDatabase& database() const { return *slots_.database; }
+  std::vector<PlaceRecognitionReport> placeRecognitionReports() const;
+  std::vector<LoopClosureReport> loopClosureReports() const;
+
+ private:
+  bool close(const KeyframeMap& map, const C6SampleSample& constraint, LoopClosureReport& report);
+
+  LoopClosingSlots slots_;
+  LoopClosingSettings settings_;
+  MappingCamera camera_;
+  std::shared_ptr<const KeyframeMapStore> store_;
+  std::function<void(MapChange)> submit_correction_;
+  std::shared_ptr<const Versioned<KeyframeMap>>
+      last_seen_;  // to erase keyframes culled since from the database
+  std::optional<SampleId> last_loop_;
+  std::vector<C6SampleSample> loop_constraints_;  // every accepted loop, kept in later essential graphs
+  std::optional<std::uint64_t> global_adjustment_epoch_;  // correction epoch a due global BA waits for
+  std::atomic<bool> interrupt_{false};
+
+  mutable std::mutex reports_mutex_;  // reports are read by other threads (benchmarks, status)
+  std::vector<PlaceRecognitionReport> place_reports_;
+  std::vector<LoopClosureReport> loop_reports_;
+};
+
+}  // namespace modslam
