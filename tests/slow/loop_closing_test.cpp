@@ -3,6 +3,7 @@
 // a place close no loop; a blackout at a revisited place is recovered by relocalisation; a trained
 // vocabulary and the incremental one find the same loop.
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
@@ -133,6 +134,113 @@ TEST(LoopClosing, ADriftedLoopIsClosedWhenTheStartIsRevisited) {
   // ... and the whole composition too.
   expectTheRevisitClosed(slam, *dataset);
   EXPECT_LE(slam.ate_m, 0.015);
+}
+
+// A place is never revisited on the line: whatever looks alike along it must fail verification.
+TEST(LoopClosing, NoLoopOnASequenceThatNeverRevisits) {
+  const auto dataset = openDataset(testing::cachedSyntheticSequence("line", 600, false));
+  const SlamRun slam = runSequential(*dataset, kSource / "bringup/config/synthetic_rgbd.yaml");
+  printLoops("line", slam);
+  EXPECT_GT(slam.run.place_recognition.size(), 20u) << "place recognition did not run";
+  EXPECT_TRUE(slam.run.loop_closures.empty());
+}
+
+// The clip is 95 frames (3 s), so the map holds only a few keyframes: loop detection is allowed from the
+// start (min_map_keyframes 0) so that every keyframe is looked up.
+TEST(LoopClosingReal, NoLoopOnTheEuRoCMicroClip) {
+  const std::filesystem::path root = std::filesystem::path(MODSLAM_SHARED_DATA_DIR) / "euroc_v101_micro";
+  if (!std::filesystem::exists(root))
+    GTEST_SKIP() << "shared data set euroc_v101_micro not found at " << root << "; skipping";
+  const auto dataset = openDataset(root);
+  std::filesystem::create_directories(kWork);
+  const auto config = kWork / "euroc_every_keyframe.yaml";
+  std::ofstream(config) << "extends: " << (kSource / "bringup/config/euroc.yaml").string()
+                        << "\nloop_closing:\n  settings: {min_map_keyframes: 0}\n";
+  const SlamRun slam = runSequential(*dataset, config);
+  printLoops("EuRoC V1_01 micro", slam);
+  std::printf("  %zu keyframes looked up\n", slam.run.place_recognition.size());
+  EXPECT_GE(slam.run.place_recognition.size(), 2u) << "place recognition did not run";
+  EXPECT_TRUE(slam.run.loop_closures.empty());
+}
+
+// 30 black frames while the camera comes back to where it started: tracking is lost, and the first usable
+// frame is at a place the map saw 18 s earlier, far from the last tracked pose.
+TEST(Relocalisation, BackWithinFiveFramesAfterABlackoutAtARevisitedPlace) {
+  const auto dataset = openDataset(testing::cachedSyntheticSequence("loop", 600, false));
+  constexpr std::size_t kFirstBlack = 540, kBlackFrames = 30;
+  const SlamRun slam = runSequential(*dataset, kSource / "bringup/config/synthetic_rgbd.yaml", false, false,
+                                     [](std::size_t i, SensorFrame& f) {
+                                       if (i >= kFirstBlack && i < kFirstBlack + kBlackFrames)
+                                         std::get<RgbdFrame>(f).color.setTo(cv::Scalar::all(0));
+                                     });
+  ASSERT_EQ(slam.run.results.size(), dataset->size());
+  std::size_t back = slam.run.results.size();
+  for (std::size_t i = kFirstBlack + kBlackFrames; i < slam.run.results.size(); ++i)
+    if (slam.run.results[i].pose_valid) {
+      back = i;
+      break;
+    }
+  const std::size_t waited = back - (kFirstBlack + kBlackFrames);
+  std::printf("blackout of %zu frames: pose again %zu frames after it (state %s)\n", kBlackFrames, waited,
+              back < slam.run.results.size() ? trackingStateName(slam.run.results[back].state) : "-");
+  ::testing::Test::RecordProperty("frames_to_relocalise", std::to_string(waited));
+  EXPECT_LT(waited, 5u);
+  for (std::size_t i = kFirstBlack; i < kFirstBlack + kBlackFrames; ++i)
+    EXPECT_FALSE(slam.run.results[i].pose_valid) << "frame " << i << " is black";
+  // The recovered poses are right, not merely present.
+  const auto evaluation =
+      evaluateTrajectory(dataset->groundTruth(), slam.run.final_trajectory, EvaluationOptions{});
+  EXPECT_LT(evaluation.ate_m.max, 0.03);
+}
+
+// A vocabulary trained (modslam_vocab) on another sequence of the room finds the loop the incremental one
+// finds: the same revisit, against the same early keyframes.
+TEST(LoopClosing, ATrainedVocabularyFindsTheLoopTheIncrementalOneFinds) {
+  const auto training = testing::cachedSyntheticSequence("figure8", 600, false);
+  const auto vocabulary = kWork / "figure8_k10_l4.txt";
+  std::filesystem::create_directories(kWork);
+  const std::string train = (std::filesystem::path(MODSLAM_BINARY_DIR) / "bin/modslam_vocab").string() +
+                            " train --k 10 --levels 4 --images " + (training / "rgb").string() + " --out " +
+                            vocabulary.string() + " > " + (kWork / "train.log").string();
+  ASSERT_EQ(std::system(train.c_str()), 0) << train;
+
+  const auto dataset = openDataset(testing::cachedSyntheticSequence("loop", 600, false));
+  const SlamRun incremental = runSequential(*dataset, composition("drift", kDrift), true, false);
+  const SlamRun trained = runSequential(
+      *dataset,
+      composition("drift_trained",
+                  std::string(kDrift) +
+                      "loop_closing:\n  vocabulary: {component: dbow2_vocabulary, params: {file: " +
+                      vocabulary.string() + "}}\n"),
+      true, false);
+  printLoops("incremental vocabulary", incremental);
+  printLoops("trained vocabulary", trained);
+  expectTheRevisitClosed(incremental, *dataset);
+  expectTheRevisitClosed(trained, *dataset);
+  ASSERT_EQ(trained.run.loop_closures.size(), incremental.run.loop_closures.size());
+  for (std::size_t l = 0; l < trained.run.loop_closures.size(); ++l) {
+    const auto& a = incremental.run.loop_closures[l];
+    const auto& b = trained.run.loop_closures[l];
+    EXPECT_NEAR(double(a.current.value), double(b.current.value), 3.0) << "loop " << l;
+    EXPECT_NEAR(double(a.loop.value), double(b.loop.value), 3.0) << "loop " << l;
+  }
+}
+
+// A composition naming a broken vocabulary file fails at start-up with a message naming the file.
+TEST(LoopClosing, ACorruptedVocabularyIsRejectedAtStartUp) {
+  std::filesystem::create_directories(kWork);
+  const auto broken = kWork / "broken_vocabulary.txt";
+  std::ofstream(broken) << "10 6 0 0\n0 0 12 200 garbage\n";
+  const auto config = composition(
+      "broken_vocabulary", "loop_closing:\n  vocabulary: {component: dbow2_vocabulary, params: {file: " +
+                               broken.string() + "}}\n");
+  const auto dataset = openDataset(testing::cachedSyntheticSequence("loop", 600, false));
+  try {
+    runSequential(*dataset, config);
+    FAIL() << "a broken vocabulary was accepted";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find(broken.string()), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
