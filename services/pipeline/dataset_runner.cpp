@@ -171,7 +171,11 @@ nlohmann::json timingsJson(const DatasetRunResult& run) {
                         {"observations_added", l.observations_added},
                         {"loop_edges", l.loop_edges},
                         {"correction_m", l.correction_m},
-                        {"correction_deg", l.correction_deg}});
+                        {"correction_deg", l.correction_deg},
+                        {"global_adjustment_ms", l.global_adjustment_ms},
+                        {"global_adjustment_keyframes", l.global_adjustment_keyframes},
+                        {"global_adjustment_landmarks", l.global_adjustment_landmarks},
+                        {"global_adjustment_interrupted", l.global_adjustment_interrupted}});
   nlohmann::json loop_closing = {{"keyframes_looked_up", run.place_recognition.size()},
                                  {"place_recognition_ms", toJson(summarizeLatency(place_recognition))},
                                  {"loops", closures}};

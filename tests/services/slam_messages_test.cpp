@@ -268,6 +268,9 @@ TEST(SlamMessages, StatusMergesRejectionsAndReportsQueues) {
   pipeline.tracked = 85;
   pipeline.lost = 4;
   pipeline.keyframes_inserted = 5;
+  pipeline.loops_closed = 2;
+  pipeline.mapping_failures = 1;
+  pipeline.loop_closing_failures = 3;
 
   const msg::Status m = encodeStatus(health, pipeline, 1700000000.25);
   EXPECT_DOUBLE_EQ(toSeconds(m.stamp()), 1700000000.25);
@@ -282,7 +285,10 @@ TEST(SlamMessages, StatusMergesRejectionsAndReportsQueues) {
     rejected[entry.name()] = entry.count();
   EXPECT_EQ(rejected, (std::map<std::string, std::uint64_t>{
                           {"size_mismatch", 2}, {"invalid_stamp", 3}, {"out_of_order_stamp", 4}}));
-  ASSERT_EQ(m.queues().size(), 4u);
+  EXPECT_EQ(m.loops_closed(), 2u);
+  EXPECT_EQ(m.mapping_failures(), 1u);
+  EXPECT_EQ(m.loop_closing_failures(), 3u);
+  ASSERT_EQ(m.queues().size(), 5u);
   EXPECT_EQ(m.queues()[0].name(), "receive");
   EXPECT_EQ(m.queues()[0].pushed(), 100u);
   EXPECT_EQ(m.queues()[1].name(), "input");
@@ -291,6 +297,7 @@ TEST(SlamMessages, StatusMergesRejectionsAndReportsQueues) {
   EXPECT_EQ(m.queues()[1].high_water(), 4u);
   EXPECT_EQ(m.queues()[1].capacity(), 4u);
   EXPECT_EQ(m.queues()[3].name(), "keyframes");
+  EXPECT_EQ(m.queues()[4].name(), "loop_keyframes");
   EXPECT_TRUE(m.calibrated());
   EXPECT_EQ(m.map_points(), 4000u);
 
