@@ -309,6 +309,12 @@ RigidLoopVerifier::Options readOptions(Parameters& p) {
   return validated(o, [&](const std::string& key) { return p.keyPath(key); });
 }
 
+PoseOptimizer::Options refinerOptions(const RigidLoopVerifier::Options& options) {
+  PoseOptimizer::Options refiner;
+  refiner.min_inliers = options.min_projected_matches;
+  return refiner;
+}
+
 LandmarkFuser::Options fuserOptions(const RigidLoopVerifier::Options& options) {
   LandmarkFuser::Options fuser;
   fuser.max_descriptor_distance = options.max_descriptor_distance;
@@ -321,7 +327,8 @@ RigidLoopVerifier::RigidLoopVerifier(Parameters& parameters) : RigidLoopVerifier
 
 RigidLoopVerifier::RigidLoopVerifier(const Options& options)
     : options_(validated(options, [](const std::string& key) { return "rigid_loop_verifier." + key; })),
-      fuser_(fuserOptions(options_)) {}
+      fuser_(fuserOptions(options_)),
+      refiner_(refinerOptions(options_)) {}
 
 void RigidLoopVerifier::registerWith(ComponentRegistry& registry) {
   registry.add<CComponent<LoopVerificationInput, C6SampleSample>, RigidLoopVerifier>(
@@ -427,7 +434,27 @@ CorrespondenceSet<C6SampleSample> RigidLoopVerifier::match(const LoopVerificatio
       continue;
     }
 
-    for (const C2FeatureLandmark& m : found) {
+    // The guided matches are several times the descriptor matches: the constraint is re-estimated from all
+    // of them (reprojection and disparity of the current keyframe's features, the loop side's landmarks),
+    // as the final pose of a relocalised frame is.
+    PoseOptimizationInput final_fit;
+    final_fit.features = &current_features;
+    final_fit.matches = &found;
+    final_fit.camera = input.camera;
+    final_fit.bf = input.bf;
+    final_fit.initial_T_world_camera = search.T_world_camera;
+    for (const C2FeatureLandmark& m : found)
+      final_fit.landmark_positions.push_back(map.points.find(m.landmark)->landmark.position_world);
+    const SamplePoseEstimate fitted = refiner_.estimate(final_fit);
+    if (!fitted.valid) {
+      reject(id, std::to_string(found.size()) +
+                     " guided-search matches, final fit failed: " + fitted.failure_reason);
+      continue;
+    }
+    const SE3 T_final = fitted.T_world_camera.pose.inverse() * candidate->sample.T_world_camera;
+    for (std::size_t i = 0; i < found.size(); ++i) {
+      if (!fitted.inlier_mask[i]) continue;
+      const C2FeatureLandmark& m = found.items[i];
       const LandmarkId own = (*current->landmarks)[m.feature];
       if (own.valid() && own != m.landmark) last_matches_.push_back({m.landmark, own});
     }
@@ -435,13 +462,13 @@ CorrespondenceSet<C6SampleSample> RigidLoopVerifier::match(const LoopVerificatio
     constraint.from = input.current;
     constraint.to = id;
     constraint.kind = C6SampleSample::Kind::kLoopConstraint;
-    constraint.weight = static_cast<double>(found.size());
-    constraint.T_from_to = T_current_candidate;
-    // Information of the left perturbation exp(xi) * T; the right one T * exp(delta) has delta = Ad(T^-1) xi.
-    const Eigen::LDLT<Matrix6d> ldlt(refined.information);
-    if (ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.vectorD().minCoeff() > 0) {
-      const Matrix6d adjoint = T_current_candidate.inverse().adjoint();
-      constraint.covariance = adjoint * ldlt.solve(Matrix6d::Identity()) * adjoint.transpose();
+    constraint.weight = static_cast<double>(fitted.inliers);
+    constraint.T_from_to = T_final;
+    // The fit's covariance is of a right perturbation of T_world_current; T_from_to = T_world_current^-1 *
+    // T_world_candidate then moves by the right perturbation -Ad(T_from_to^-1) delta.
+    if (fitted.T_world_camera.covariance_known) {
+      const Matrix6d adjoint = T_final.inverse().adjoint();
+      constraint.covariance = adjoint * fitted.T_world_camera.covariance * adjoint.transpose();
     }
     out.items.push_back(std::move(constraint));
     return out;

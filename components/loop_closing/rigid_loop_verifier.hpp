@@ -5,12 +5,12 @@
 //   inputs:     LoopVerificationInput: one map version, the current keyframe, candidate keyframes (most
 //               promising first), the ideal camera and bf.
 //   output:     CorrespondenceSet<C6SampleSample>: empty when no candidate is accepted, else one constraint
-//               {from = current, to = candidate, kind = kLoopConstraint, weight = matches found by the guided
-//               search, T_from_to = T_current_candidate (the candidate camera's pose in the current camera
-//               frame, as measured: what T_world_current^-1 * T_world_candidate should be), covariance = the
-//               inverse of the refinement's Gauss-Newton information over its inliers}. The covariance is
-//               that of a right perturbation T_from_to * exp(delta), delta = [rho, phi] (PoseWithCovariance's
-//               convention, and the essential graph's residual), for keypoints with 1 px noise at octave 0.
+//               {from = current, to = candidate, kind = kLoopConstraint, weight = inliers of the final fit,
+//               T_from_to = T_current_candidate (the candidate camera's pose in the current camera frame, as
+//               measured: what T_world_current^-1 * T_world_candidate should be), covariance = from the final
+//               fit's information}. The covariance is that of a right perturbation T_from_to * exp(delta),
+//               delta = [rho, phi] (PoseWithCovariance's convention, and the essential graph's residual), for
+//               keypoints with 1 px noise at octave 0.
 //               lastRejection() says why each candidate tried was refused; lastMatches() gives the
 //               accepted candidate's landmark pairs.
 //   parameters: ratio (0.75), max_descriptor_distance (50), min_matches (20), ransac_iterations (300),
@@ -27,10 +27,14 @@
 //  3. Refinement of the transform by Ceres over the two-way reprojection errors of all matches (Huber kernel,
 //     then outliers dropped and a plain pass over the rest); at least min_inliers must remain.
 //  4. Guided search: the landmarks of the candidate and its covisible_neighbours strongest covisible
-//  keyframes
-//     are projected into the current keyframe at T_world_candidate * T_current_candidate^-1 with the
-//     projection_fuser (scale range, viewing angle, octave-scaled radius, chi-square gate, descriptor bound
-//     max_descriptor_distance); the candidate is accepted with at least min_projected_matches matches.
+//     keyframes are projected into the current keyframe at T_world_candidate * T_current_candidate^-1 with
+//     the projection_fuser (scale range, viewing angle, octave-scaled radius, chi-square gate, descriptor
+//     bound max_descriptor_distance).
+//  5. Final fit: the current keyframe's pose in the candidate's map is re-estimated from every guided match
+//     by the pose optimiser (reprojection and disparity residuals, chi-square outlier rounds), and the
+//     candidate is accepted with at least min_projected_matches inliers. Without it the constraint rests on
+//     the few dozen descriptor matches of step 3 alone: on the synthetic loop, corrections of 2-12 cm were
+//     applied to a map that was right within 2 mm.
 //
 // Defaults are ORB-SLAM2's: ratio 0.75 and the bound 50 (TH_LOW) of its loop matching, 20 matches to try the
 // solver, RANSAC with 300 iterations and 20 inliers, chi2 9.210 (99% for 2 dof, its Sim3Solver's bound), 20
@@ -45,6 +49,7 @@
 
 #include "components/loop_closing/loop_closing_inputs.hpp"
 #include "components/mapping/landmark_fuser.hpp"
+#include "components/tracking/pose_optimizer.hpp"
 #include "core/composition/parameters.hpp"
 #include "core/roles/roles.hpp"
 
@@ -86,7 +91,8 @@ class RigidLoopVerifier : public CComponent<LoopVerificationInput, C6SampleSampl
 
  private:
   Options options_;
-  LandmarkFuser fuser_;  // the guided projection search
+  LandmarkFuser fuser_;    // the guided projection search
+  PoseOptimizer refiner_;  // the final fit to every guided match
   std::string last_rejection_;
   std::vector<C4LandmarkLandmark> last_matches_;
 };
