@@ -365,23 +365,7 @@ BowVector HierarchicalVocabulary::bagOfWords(const FeatureSet& with_words) const
                                   source_);
     words.push_back(static_cast<std::uint32_t>(w.value));
   }
-  std::sort(words.begin(), words.end());
-  BowVector bow;
-  double total = 0;
-  for (std::size_t i = 0; i < words.size();) {
-    std::size_t j = i;
-    while (j < words.size() && words[j] == words[i])
-      ++j;
-    const double weight = double(j - i) * word_weight_[words[i]];
-    if (weight > 0) {
-      bow.emplace_back(WordId(words[i]), static_cast<float>(weight));
-      total += weight;
-    }
-    i = j;
-  }
-  for (auto& entry : bow)
-    entry.second = static_cast<float>(entry.second / total);
-  return bow;
+  return tfIdfBag(std::move(words), [&](std::uint32_t w) { return double(word_weight_[w]); });
 }
 
 std::string HierarchicalVocabulary::description() const {

@@ -283,24 +283,9 @@ BowVector IncrementalVocabulary::bagOfWords(const FeatureSet& with_words) const 
                                   " is unknown (" + std::to_string(document_frequency_.size()) + " words)");
     words.push_back(static_cast<std::uint32_t>(w.value));
   }
-  std::sort(words.begin(), words.end());
-  BowVector bow;
-  double total = 0;
-  for (std::size_t i = 0; i < words.size();) {
-    std::size_t j = i;
-    while (j < words.size() && words[j] == words[i])
-      ++j;
-    // Every word has n_w >= 1: learn() creates it and counts its set before releasing the lock.
-    const double weight = double(j - i) * std::log(double(documents_) / document_frequency_[words[i]]);
-    if (weight > 0) {
-      bow.emplace_back(WordId(words[i]), static_cast<float>(weight));
-      total += weight;
-    }
-    i = j;
-  }
-  for (auto& entry : bow)
-    entry.second = static_cast<float>(entry.second / total);
-  return bow;
+  // Every word has n_w >= 1: learn() creates it and counts its set before releasing the lock.
+  return tfIdfBag(std::move(words),
+                  [&](std::uint32_t w) { return std::log(double(documents_) / document_frequency_[w]); });
 }
 
 double IncrementalVocabulary::idf(WordId word) const {

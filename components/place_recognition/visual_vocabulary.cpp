@@ -1,5 +1,6 @@
 #include "components/place_recognition/visual_vocabulary.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace modslam {
@@ -25,6 +26,26 @@ double bowScore(const BowVector& a, const BowVector& b) {
     }
   }
   return 0.5 * common;
+}
+
+BowVector tfIdfBag(std::vector<std::uint32_t> words, const std::function<double(std::uint32_t)>& idf) {
+  std::sort(words.begin(), words.end());
+  BowVector bow;
+  double total = 0;
+  for (std::size_t i = 0; i < words.size();) {
+    std::size_t j = i;
+    while (j < words.size() && words[j] == words[i])
+      ++j;
+    const double weight = double(j - i) * idf(words[i]);
+    if (weight > 0) {
+      bow.emplace_back(WordId(words[i]), static_cast<float>(weight));
+      total += weight;
+    }
+    i = j;
+  }
+  for (auto& entry : bow)
+    entry.second = static_cast<float>(entry.second / total);
+  return bow;
 }
 
 }  // namespace modslam

@@ -9,7 +9,9 @@
 #pragma once
 
 #include <cstddef>
+#include <functional>
 #include <string>
+#include <vector>
 
 #include "core/entities/feature.hpp"
 #include "core/entities/sample.hpp"
@@ -34,6 +36,10 @@ class VisualVocabulary : public FComponent<FeatureSet> {
   virtual std::size_t wordCount() const = 0;
   virtual std::string description() const = 0;  // for logs: kind, size, source file
 };
+
+// The tf-idf bag of words of `words` (word ids, any order, repeats counted): term frequency times
+// idf(word), L1-normalised, sorted by word; words whose weight is not positive are left out.
+BowVector tfIdfBag(std::vector<std::uint32_t> words, const std::function<double(std::uint32_t)>& idf);
 
 // DBoW2's L1 score of two L1-normalised bag-of-words vectors: 1 - 0.5 * |a - b|_1, in [0, 1] (1: identical).
 double bowScore(const BowVector& a, const BowVector& b);
