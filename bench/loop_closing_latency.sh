@@ -2,7 +2,7 @@
 # Loop-closing group on this machine: the synthetic loop (rendered here; the camera returns to its start) and,
 # when present, the shared 7-Scenes clip run at the recorded rate (--realtime) with the full composition and
 # without its loop-closing group. The table gives place recognition per keyframe (words, database lookup,
-# hypotheses), every loop closed (verification, fusion, essential graph, global BA), and the tracking step's
+# hypotheses; wall time and the loop-closing thread's CPU time, since it runs at idle priority), every loop closed (verification, fusion, essential graph, global BA), and the tracking step's
 # p50/p99 over the whole run and over the frames tracked while a correction was being computed and applied
 # (from the keyframe that closed the loop to 0.5 s after its global BA ended, in sensor time). Run on an
 # otherwise idle machine; REPEATS (default 1) repeats each run.
@@ -53,9 +53,10 @@ for run in sys.argv[3:]:
                   f"ATE {ate}; tracking p50 {s['p50_ms']:.2f} ms, p99 {s['p99_ms']:.2f} ms")
             lc = t["loop_closing"]
             if lc["keyframes_looked_up"] == 0: continue
-            p = lc["place_recognition_ms"]
-            print(f"  place recognition per keyframe ({lc['keyframes_looked_up']}): p50 {p['p50_ms']:.2f} ms, "
-                  f"p90 {p['p90_ms']:.2f}, p99 {p['p99_ms']:.2f}, max {p['max_ms']:.2f}")
+            p, c = lc["place_recognition_ms"], lc["place_recognition_cpu_ms"]
+            print(f"  place recognition per keyframe ({lc['keyframes_looked_up']}): wall p50 {p['p50_ms']:.2f} ms, "
+                  f"p90 {p['p90_ms']:.2f}, p99 {p['p99_ms']:.2f}, max {p['max_ms']:.2f}; thread CPU p50 "
+                  f"{c['p50_ms']:.2f}, p90 {c['p90_ms']:.2f}, p99 {c['p99_ms']:.2f}")
             for loop in lc["loops"]:
                 end = loop["stamp"] + (loop["total_ms"] + loop["global_adjustment_ms"]) / 1000 + 0.5
                 during = [f["tracking_ms"] for f in t["frames"]

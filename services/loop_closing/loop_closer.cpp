@@ -66,6 +66,7 @@ LoopCloser::LoopCloser(LoopClosingSlots slots, LoopClosingSettings settings, Map
 
 bool LoopCloser::process(SampleId id) {
   Stopwatch total, step;
+  const double cpu_start = threadCpuMs();
   const auto snapshot = store_->snapshot();
   const KeyframeMap& map = snapshot->value;
   if (last_seen_) {
@@ -95,6 +96,7 @@ bool LoopCloser::process(SampleId id) {
   place.detection_ms = step.lapMs();
   slots_.database->add(id, bow);
   place.total_ms = total.lapMs();
+  place.cpu_ms = threadCpuMs() - cpu_start;
   {
     std::lock_guard lock(reports_mutex_);
     keep(place_reports_, place);

@@ -62,6 +62,9 @@ struct PlaceRecognitionReport {
   double words_ms = 0;      // vocabulary: words and bag of words (and learning, when incremental)
   double detection_ms = 0;  // database lookup and loop hypotheses
   double total_ms = 0;      // the above and adding the keyframe to the database
+  // Thread CPU time of the whole step: the loop-closing thread runs at idle priority, so on a busy machine
+  // its wall time also counts the time tracking and mapping had the cores.
+  double cpu_ms = 0;
   int hypotheses = 0;
 };
 

@@ -153,9 +153,18 @@ nlohmann::json timingsJson(const DatasetRunResult& run) {
                             {"keyframe_ms", toJson(summarizeLatency(mapping_total))},
                             {"keyframe_cpu_ms", toJson(summarizeLatency(mapping_cpu))},
                             {"bundle_adjustment_ms", toJson(summarizeLatency(bundle_adjustment))}};
-  std::vector<double> place_recognition;
-  for (const auto& p : run.place_recognition)
+  std::vector<double> place_recognition, place_recognition_cpu;
+  nlohmann::json looked_up = nlohmann::json::array();
+  for (const auto& p : run.place_recognition) {
     place_recognition.push_back(p.total_ms);
+    place_recognition_cpu.push_back(p.cpu_ms);
+    looked_up.push_back({{"keyframe", p.keyframe.value},
+                         {"words_ms", p.words_ms},
+                         {"detection_ms", p.detection_ms},
+                         {"total_ms", p.total_ms},
+                         {"cpu_ms", p.cpu_ms},
+                         {"hypotheses", p.hypotheses}});
+  }
   nlohmann::json closures = nlohmann::json::array();
   for (const auto& l : run.loop_closures)
     closures.push_back({{"keyframe", l.current.value},
@@ -176,9 +185,12 @@ nlohmann::json timingsJson(const DatasetRunResult& run) {
                         {"global_adjustment_keyframes", l.global_adjustment_keyframes},
                         {"global_adjustment_landmarks", l.global_adjustment_landmarks},
                         {"global_adjustment_interrupted", l.global_adjustment_interrupted}});
-  nlohmann::json loop_closing = {{"keyframes_looked_up", run.place_recognition.size()},
-                                 {"place_recognition_ms", toJson(summarizeLatency(place_recognition))},
-                                 {"loops", closures}};
+  nlohmann::json loop_closing = {
+      {"keyframes_looked_up", run.place_recognition.size()},
+      {"per_keyframe", looked_up},
+      {"place_recognition_ms", toJson(summarizeLatency(place_recognition))},
+      {"place_recognition_cpu_ms", toJson(summarizeLatency(place_recognition_cpu))},
+      {"loops", closures}};
   return {{"frames", frames},
           {"summary_ms", summary},
           {"mapping", mapping},

@@ -65,10 +65,15 @@ void printSummary(const DatasetRunResult& run, const nlohmann::json& timings) {
       counts.value("keyframes_culled", 0));
   const auto& loop_closing = timings["loop_closing"];
   if (loop_closing["keyframes_looked_up"].get<std::size_t>() == 0) return;
-  std::printf("loop closing: %zu keyframes looked up, place recognition p50 %.2f ms (p99 %.2f); %zu loops\n",
-              loop_closing["keyframes_looked_up"].get<std::size_t>(),
-              loop_closing["place_recognition_ms"]["p50_ms"].get<double>(),
-              loop_closing["place_recognition_ms"]["p99_ms"].get<double>(), loop_closing["loops"].size());
+  std::printf(
+      "loop closing: %zu keyframes looked up, place recognition p50 %.2f ms (p99 %.2f; CPU p50 %.2f, p99 "
+      "%.2f); "
+      "%zu loops\n",
+      loop_closing["keyframes_looked_up"].get<std::size_t>(),
+      loop_closing["place_recognition_ms"]["p50_ms"].get<double>(),
+      loop_closing["place_recognition_ms"]["p99_ms"].get<double>(),
+      loop_closing["place_recognition_cpu_ms"]["p50_ms"].get<double>(),
+      loop_closing["place_recognition_cpu_ms"]["p99_ms"].get<double>(), loop_closing["loops"].size());
   for (const auto& loop : loop_closing["loops"])
     std::printf(
         "  loop at %.2f s: keyframe %llu <-> %llu, %d inliers, moved %.3f m / %.2f deg, %.1f ms "
