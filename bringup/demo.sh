@@ -24,5 +24,7 @@ if [ ! -f "$sequence/groundtruth.txt" ]; then
 fi
 
 config=bringup/config/synthetic_rgbd.yaml
-echo "== running $config on $sequence (tracking + mapping threads, every frame, as fast as they keep up)"
-"$bin/modslam_run" --config "$config" --dataset "$sequence" --out build/demo/run_${trajectory}_${frames}
+# At the camera's rate, as a live sensor delivers frames: fed faster, the mapping and loop-closing threads
+# (idle priority on a small machine) see the camera move farther between the keyframes they can take.
+echo "== running $config on $sequence (tracking, mapping and loop-closing threads; frames at the recorded 30 Hz)"
+"$bin/modslam_run" --config "$config" --dataset "$sequence" --out build/demo/run_${trajectory}_${frames} --realtime
