@@ -34,4 +34,41 @@ std::size_t distinctiveDescriptorIndex(std::span<const std::uint8_t* const> desc
   return best;
 }
 
+std::vector<C1FeatureFeature> matchNearestDescriptors(const cv::Mat& query,
+                                                      const std::vector<FeatureIndex>& query_features,
+                                                      const cv::Mat& train,
+                                                      const std::vector<FeatureIndex>& train_features,
+                                                      int max_distance, double ratio) {
+  constexpr int kUnclaimed = -1;
+  constexpr int kNoDistance = std::numeric_limits<int>::max();
+  std::vector<int> claim(static_cast<std::size_t>(train.rows), kUnclaimed);
+  std::vector<C1FeatureFeature> matches;
+  for (const FeatureIndex f : query_features) {
+    const std::uint8_t* descriptor = query.ptr<std::uint8_t>(static_cast<int>(f));
+    int best = kNoDistance, second = kNoDistance;
+    FeatureIndex best_feature = 0;
+    for (const FeatureIndex g : train_features) {
+      const int d = orbDistance(descriptor, train.ptr<std::uint8_t>(static_cast<int>(g)));
+      if (d < best) {
+        second = best;
+        best = d;
+        best_feature = g;
+      } else if (d < second) {
+        second = d;
+      }
+    }
+    if (best > max_distance) continue;
+    if (second != kNoDistance && best >= ratio * second) continue;
+    const C1FeatureFeature match{f, best_feature, static_cast<float>(best)};
+    int& claimed = claim[best_feature];
+    if (claimed == kUnclaimed) {
+      claimed = static_cast<int>(matches.size());
+      matches.push_back(match);
+    } else if (match.descriptor_distance < matches[static_cast<std::size_t>(claimed)].descriptor_distance) {
+      matches[static_cast<std::size_t>(claimed)] = match;
+    }
+  }
+  return matches;
+}
+
 }  // namespace modslam

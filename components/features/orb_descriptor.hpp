@@ -11,8 +11,11 @@
 #include <cstring>
 #include <span>
 #include <string_view>
+#include <vector>
 
 #include <opencv2/core.hpp>
+
+#include "core/correspondence/correspondences.hpp"
 
 namespace modslam {
 
@@ -44,5 +47,14 @@ inline int orbDistance(const cv::Mat& a, int row_a, const cv::Mat& b, int row_b)
 // matching against its most typical observation. Returns 0 for sets of one or two; throws
 // std::invalid_argument for an empty set.
 std::size_t distinctiveDescriptorIndex(std::span<const std::uint8_t* const> descriptors);
+
+// Brute-force C1 matching of the `query_features` of `query` against the `train_features` of `train`: each
+// query feature's nearest train feature, kept when within `max_distance` bits and closer than `ratio` times
+// the second nearest; a train feature matched twice keeps the closer query feature. In query order.
+std::vector<C1FeatureFeature> matchNearestDescriptors(const cv::Mat& query,
+                                                      const std::vector<FeatureIndex>& query_features,
+                                                      const cv::Mat& train,
+                                                      const std::vector<FeatureIndex>& train_features,
+                                                      int max_distance, double ratio);
 
 }  // namespace modslam

@@ -122,45 +122,6 @@ std::vector<FeatureIndex> featuresWithLandmarks(const Keyframe& keyframe, const 
   return out;
 }
 
-// For every current feature, its nearest candidate feature, kept when within the absolute bound and below
-// `ratio` times the second nearest; a candidate feature claimed twice keeps the closer current feature.
-std::vector<C1FeatureFeature> matchDescriptors(const FeatureSet& current,
-                                               const std::vector<FeatureIndex>& current_features,
-                                               const FeatureSet& candidate,
-                                               const std::vector<FeatureIndex>& candidate_features,
-                                               const RigidLoopVerifier::Options& options) {
-  constexpr int kUnclaimed = -1;
-  constexpr int kNoDistance = std::numeric_limits<int>::max();
-  std::vector<int> claim(candidate.size(), kUnclaimed);
-  std::vector<C1FeatureFeature> matches;
-  for (const FeatureIndex f : current_features) {
-    const std::uint8_t* query = current.descriptors.ptr<std::uint8_t>(static_cast<int>(f));
-    int best = kNoDistance, second = kNoDistance;
-    FeatureIndex best_feature = 0;
-    for (const FeatureIndex g : candidate_features) {
-      const int d = orbDistance(query, candidate.descriptors.ptr<std::uint8_t>(static_cast<int>(g)));
-      if (d < best) {
-        second = best;
-        best = d;
-        best_feature = g;
-      } else if (d < second) {
-        second = d;
-      }
-    }
-    if (best > options.max_descriptor_distance) continue;
-    if (second != kNoDistance && best >= options.ratio * second) continue;
-    const C1FeatureFeature match{f, best_feature, static_cast<float>(best)};
-    int& claimed = claim[best_feature];
-    if (claimed == kUnclaimed) {
-      claimed = static_cast<int>(matches.size());
-      matches.push_back(match);
-    } else if (match.descriptor_distance < matches[static_cast<std::size_t>(claimed)].descriptor_distance) {
-      matches[static_cast<std::size_t>(claimed)] = match;
-    }
-  }
-  return matches;
-}
-
 LandmarkPair landmarkPair(const C1FeatureFeature& match, const Keyframe& current, const Keyframe& candidate,
                           const KeyframeMap& map) {
   const FeatureSet& current_features = *current.sample.features;
@@ -371,9 +332,9 @@ CorrespondenceSet<C6SampleSample> RigidLoopVerifier::match(const LoopVerificatio
       continue;
     }
 
-    const std::vector<C1FeatureFeature> matches =
-        matchDescriptors(current_features, current_with_landmarks, candidate_features,
-                         featuresWithLandmarks(*candidate, map), options_);
+    const std::vector<C1FeatureFeature> matches = matchNearestDescriptors(
+        current_features.descriptors, current_with_landmarks, candidate_features.descriptors,
+        featuresWithLandmarks(*candidate, map), options_.max_descriptor_distance, options_.ratio);
     const auto min_matches = static_cast<std::size_t>(options_.min_matches);
     if (matches.size() < min_matches) {
       reject(id,

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <functional>
 #include <limits>
+#include <numeric>
 #include <string>
 #include <tuple>
 
@@ -28,52 +29,6 @@ constexpr int kPnpMaxIterations = 1000;
 bool hasBinary256Descriptors(const FeatureSet& features) {
   return features.descriptors.type() == CV_8UC1 && features.descriptors.cols == kDescriptorBytes &&
          static_cast<std::size_t>(features.descriptors.rows) == features.size();
-}
-
-struct DescriptorMatch {
-  FeatureIndex frame_feature = 0;
-  FeatureIndex keyframe_feature = 0;
-  int distance = 0;
-};
-
-// For every frame feature, its nearest keyframe feature with a landmark, kept when it passes the absolute
-// bound and the ratio test; a keyframe feature claimed by several frame features keeps the closest one.
-std::vector<DescriptorMatch> matchDescriptors(const FeatureSet& frame,
-                                              const RelocalizationCandidate& candidate,
-                                              const PnpRelocalizer::Options& options) {
-  const FeatureSet& keyframe = *candidate.features;
-  std::vector<FeatureIndex> with_landmark;
-  for (FeatureIndex i = 0; i < keyframe.size(); ++i)
-    if (candidate.landmark_world[i]) with_landmark.push_back(i);
-
-  constexpr int kNone = -1;
-  std::vector<int> match_of_keyframe_feature(keyframe.size(), kNone);
-  std::vector<DescriptorMatch> matches;
-  for (FeatureIndex f = 0; f < frame.size(); ++f) {
-    const std::uint8_t* query = frame.descriptors.ptr<std::uint8_t>(static_cast<int>(f));
-    int best = std::numeric_limits<int>::max(), second = std::numeric_limits<int>::max();
-    FeatureIndex best_index = 0;
-    for (const FeatureIndex k : with_landmark) {
-      const int d = orbDistance(query, keyframe.descriptors.ptr<std::uint8_t>(static_cast<int>(k)));
-      if (d < best) {
-        second = best;
-        best = d;
-        best_index = k;
-      } else if (d < second) {
-        second = d;
-      }
-    }
-    if (best > options.max_descriptor_distance) continue;
-    if (second != std::numeric_limits<int>::max() && best >= options.ratio * second) continue;
-    int& claimed = match_of_keyframe_feature[best_index];
-    if (claimed == kNone) {
-      claimed = static_cast<int>(matches.size());
-      matches.push_back({f, best_index, best});
-    } else if (best < matches[static_cast<std::size_t>(claimed)].distance) {
-      matches[static_cast<std::size_t>(claimed)] = {f, best_index, best};
-    }
-  }
-  return matches;
 }
 
 // How far one candidate got, for the failure reason when none succeeds.
@@ -158,6 +113,8 @@ SamplePoseEstimate PnpRelocalizer::estimate(const RelocalizationInput& input) {
       std::min(input.candidates.size(), static_cast<std::size_t>(options_.max_candidates));
   CandidateOutcome best;
   bool have_best = false;
+  std::vector<FeatureIndex> all_frame_features(frame.size());
+  std::iota(all_frame_features.begin(), all_frame_features.end(), FeatureIndex(0));
   for (std::size_t c = 0; c < tried; ++c) {
     const RelocalizationCandidate& candidate = input.candidates[c];
     CandidateOutcome outcome;
@@ -179,7 +136,12 @@ SamplePoseEstimate PnpRelocalizer::estimate(const RelocalizationInput& input) {
       continue;
     }
 
-    const std::vector<DescriptorMatch> matches = matchDescriptors(frame, candidate, options_);
+    std::vector<FeatureIndex> with_landmark;
+    for (FeatureIndex k = 0; k < candidate.features->size(); ++k)
+      if (candidate.landmark_world[k]) with_landmark.push_back(k);
+    const std::vector<C1FeatureFeature> matches =
+        matchNearestDescriptors(frame.descriptors, all_frame_features, candidate.features->descriptors,
+                                with_landmark, options_.max_descriptor_distance, options_.ratio);
     outcome.matches = matches.size();
     // Neither PnP nor the final test can pass with fewer matches than they need inliers.
     if (matches.size() <
@@ -192,9 +154,9 @@ SamplePoseEstimate PnpRelocalizer::estimate(const RelocalizationInput& input) {
     std::vector<cv::Point2d> image_points;
     object_points.reserve(matches.size());
     image_points.reserve(matches.size());
-    for (const DescriptorMatch& m : matches) {
-      const Eigen::Vector3d& p = *candidate.landmark_world[m.keyframe_feature];
-      const Eigen::Vector2f& pixel = frame.keypoints[m.frame_feature].undistorted;
+    for (const C1FeatureFeature& m : matches) {
+      const Eigen::Vector3d& p = *candidate.landmark_world[m.train];
+      const Eigen::Vector2f& pixel = frame.keypoints[m.query].undistorted;
       object_points.emplace_back(p.x(), p.y(), p.z());
       image_points.emplace_back(pixel.x(), pixel.y());
     }
@@ -224,9 +186,9 @@ SamplePoseEstimate PnpRelocalizer::estimate(const RelocalizationInput& input) {
     std::vector<Eigen::Vector3d> positions;
     c2.items.reserve(matches.size());
     positions.reserve(matches.size());
-    for (const DescriptorMatch& m : matches) {
-      c2.items.push_back({m.frame_feature, LandmarkId(), static_cast<float>(m.distance)});
-      positions.push_back(*candidate.landmark_world[m.keyframe_feature]);
+    for (const C1FeatureFeature& m : matches) {
+      c2.items.push_back({m.query, LandmarkId(), m.descriptor_distance});
+      positions.push_back(*candidate.landmark_world[m.train]);
     }
     SamplePoseEstimate refined = refiner_.estimate(PoseOptimizationInput{
         &frame, &c2, std::move(positions), input.camera, input.bf, T_camera_world.inverse()});
@@ -239,7 +201,7 @@ SamplePoseEstimate PnpRelocalizer::estimate(const RelocalizationInput& input) {
     // Re-index the mask from "per match" to "per frame feature": the relocaliser's input has no match list.
     std::vector<bool> per_feature(frame.size(), false);
     for (std::size_t i = 0; i < matches.size(); ++i)
-      per_feature[matches[i].frame_feature] = refined.inlier_mask[i];
+      per_feature[matches[i].query] = refined.inlier_mask[i];
     refined.inlier_mask = std::move(per_feature);
     return refined;
   }
