@@ -1,13 +1,17 @@
 #include "services/daemon/slam_daemon.hpp"
 
+#include <fstream>
 #include <sstream>
 #include <type_traits>
+
+#include <nlohmann/json.hpp>
 
 #include "core/logging/log.hpp"
 #include "modslam_idl/sensorsPubSubTypes.h"
 #include "modslam_idl/slamPubSubTypes.h"
 #include "services/dds/common_messages.hpp"
 #include "services/dds/sensor_messages.hpp"
+#include "services/pipeline/dataset_runner.hpp"
 
 namespace modslam {
 
@@ -220,6 +224,7 @@ void SlamDaemon::stop() {
   if (pipeline) pipeline->stop();  // tracks what was accepted while the publisher thread keeps writing
   pipeline_drained_ = true;
   publisher_.join();
+  if (!options_.report_dir.empty()) writeReport(pipeline);
   for (fdds::DataWriter* writer :
        {pose_writer_, keyframe_writer_, map_writer_, trajectory_writer_, status_writer_, timings_writer_})
     writer->wait_for_acknowledgments(kFinalAcknowledgementWait);
@@ -227,6 +232,28 @@ void SlamDaemon::stop() {
   const DaemonCounters c = counters();
   logger()->info("stopped: {} frames received, {} poses published, {} stream restarts", c.frames_received,
                  c.poses_published, c.stream_restarts);
+}
+
+void SlamDaemon::writeReport(const SlamPipeline* pipeline) {
+  const DaemonCounters daemon = counters();
+  const nlohmann::json counts = {{"frames_received", daemon.frames_received},
+                                 {"rejected", daemon.rejected},
+                                 {"stream_restarts", daemon.stream_restarts},
+                                 {"poses_published", daemon.poses_published}};
+  try {
+    std::filesystem::create_directories(options_.report_dir);
+    std::ofstream(options_.report_dir / "daemon.json") << counts.dump(1) << "\n";
+    // No pipeline: no calibration ever arrived, so nothing was tracked or mapped.
+    if (!pipeline) return;
+    DatasetRunResult run;
+    run.results = std::move(reported_results_);
+    run.frames_submitted = daemon.frames_received;
+    run.wall_seconds = std::chrono::duration<double>(last_result_ - first_result_).count();
+    completeRun(run, *pipeline);
+    writeRunOutputs(run, options_.report_dir);
+  } catch (const std::exception& e) {
+    logger()->error("cannot write the report to {}: {}", options_.report_dir.string(), e.what());
+  }
 }
 
 DaemonCounters SlamDaemon::counters() const {
@@ -496,6 +523,11 @@ void SlamDaemon::publishResult(const TrackingResult& result) {
   write(pose_writer_, pose, "a pose");
   timings_.add(result, pose.trace());
   last_state_ = result.state;
+  if (!options_.report_dir.empty()) {
+    last_result_ = SteadyClock::now();
+    if (reported_results_.empty()) first_result_ = last_result_;
+    reported_results_.push_back(result);
+  }
   std::lock_guard lock(counters_mutex_);
   ++counters_.poses_published;
   if (result.state == TrackingState::kLost || result.input_rejected)

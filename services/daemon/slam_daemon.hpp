@@ -43,6 +43,10 @@ struct DaemonOptions {
   std::chrono::milliseconds status_period{1000};
   std::size_t timing_window_frames = 300;  // ten seconds at 30 Hz
   std::uint32_t points_per_chunk = dds::kDefaultPointsPerChunk;
+  // When set, the daemon keeps every tracking result (about 300 bytes a frame) and stop() writes there what
+  // modslam_run writes for a dataset (trajectory.txt, final_trajectory.txt, keyframes.txt, timings.json) plus
+  // daemon.json (its own counters): what a benchmark of the DDS processes reads afterwards.
+  std::filesystem::path report_dir;
 };
 
 struct DaemonCounters {
@@ -125,9 +129,13 @@ class SlamDaemon {
   void write(fdds::DataWriter* writer, Message& message, const char* what);
   template <class Message>
   void dispose(fdds::DataWriter* writer, Message& key, const char* what);
-  void countWriteFailure(const char* what);  // logged like rejections: first three, then every 100th
+  void countWriteFailure(const char* what);
+  void writeReport(const SlamPipeline* pipeline);  // to options_.report_dir, once the publisher has joined //
+                                                   // logged like rejections: first three, then every 100th
 
   const DaemonOptions options_;
+  std::vector<TrackingResult> reported_results_;        // publisher thread only; kept when report_dir is set
+  SteadyClock::time_point first_result_, last_result_;  // wall time of the report: first to last pose
   const ComponentRegistry& registry_;
   std::optional<CameraCalibration> config_calibration_;
   const SteadyClock::time_point created_ = SteadyClock::now();

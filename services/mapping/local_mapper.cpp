@@ -90,6 +90,7 @@ void LocalMapper::process(const MapChange& change, const std::function<bool()>& 
   KeyframeMappingReport report;
   const SampleId keyframe = change.insertions.back().sample.id;
   report.keyframe = keyframe;
+  report.stamp = change.insertions.back().sample.stamp;
   report.insertion_ms = step.lapMs();
   cullLandmarks(keyframe, report);
   report.landmark_culling_ms = step.lapMs();
@@ -110,6 +111,9 @@ void LocalMapper::process(const MapChange& change, const std::function<bool()>& 
   }
   report.total_ms = total.lapMs();
   report.cpu_ms = threadCpuMs() - cpu_start;
+  const auto mapped = slots_.store->snapshot();
+  report.map_keyframes = mapped->value.keyframes.size();
+  report.map_landmarks = mapped->value.points.size();
   log::get("mapping")->debug(
       "keyframe {}: {:.1f} ms; culled {} landmarks, triangulated {}, fused {} (+{} observations), BA {} "
       "keyframes (+{} fixed) {} landmarks {:.1f} ms{}, culled {} keyframes",

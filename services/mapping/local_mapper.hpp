@@ -90,6 +90,9 @@ struct KeyframeMappingReport {
       bundle_adjustment_observations = 0, rejected_observations = 0;
   int landmarks_culled = 0, landmarks_triangulated = 0, observations_added = 0, landmarks_fused = 0,
       keyframes_culled = 0;
+  // The keyframe's sensor stamp, and the map's size once it was mapped (map size over time).
+  double stamp = 0;
+  std::size_t map_keyframes = 0, map_landmarks = 0;
 };
 
 class LocalMapper {

@@ -7,6 +7,7 @@
 
 #include "core/logging/log.hpp"
 #include "services/reporting/latency_statistics.hpp"
+#include "services/reporting/pipeline_reports.hpp"
 
 namespace modslam {
 
@@ -16,6 +17,28 @@ using namespace std::chrono_literals;
 constexpr Stage kReportedStages[] = {Stage::kDequeued,        Stage::kFeaturesDone,    Stage::kMotionTracked,
                                      Stage::kLocalMapTracked, Stage::kKeyframeDecided, Stage::kPosePublished};
 }  // namespace
+
+void completeRun(DatasetRunResult& run, const SlamPipeline& pipeline) {
+  for (const auto& r : run.results)
+    if (r.pose_valid) run.trajectory.push_back({r.stamp, r.T_world_camera});
+  run.counters = pipeline.counters();
+  run.mapping = pipeline.mappingReports();
+  run.place_recognition = pipeline.placeRecognitionReports();
+  run.loop_closures = pipeline.loopClosureReports();
+  run.map = pipeline.map();
+  for (const auto& r : run.results) {
+    if (!r.pose_valid) continue;
+    const auto T_world_reference = keyframePose(run.map->value, r.reference_keyframe);
+    if (!T_world_reference) ++run.final_unreferenced;
+    run.final_trajectory.push_back(
+        {r.stamp, T_world_reference ? pipeline.toCalibratedCamera(*T_world_reference * r.T_reference_camera)
+                                    : r.T_world_camera});
+  }
+  run.map->value.keyframes.forEach([&](const auto& keyframe) {
+    run.keyframes.push_back(
+        {keyframe->sample.stamp, pipeline.toCalibratedCamera(keyframe->sample.T_world_camera)});
+  });
+}
 
 DatasetRunResult runOnDataset(const Dataset& dataset, Composition& composition,
                               const ComponentRegistry& registry, const CameraCalibration& calibration,
@@ -64,25 +87,7 @@ DatasetRunResult runOnDataset(const Dataset& dataset, Composition& composition,
   collector.join();
   run.wall_seconds = std::chrono::duration<double>(SteadyClock::now() - start).count();
 
-  for (const auto& r : run.results)
-    if (r.pose_valid) run.trajectory.push_back({r.stamp, r.T_world_camera});
-  run.counters = pipeline.counters();
-  run.mapping = pipeline.mappingReports();
-  run.place_recognition = pipeline.placeRecognitionReports();
-  run.loop_closures = pipeline.loopClosureReports();
-  run.map = pipeline.map();
-  for (const auto& r : run.results) {
-    if (!r.pose_valid) continue;
-    const auto T_world_reference = keyframePose(run.map->value, r.reference_keyframe);
-    if (!T_world_reference) ++run.final_unreferenced;
-    run.final_trajectory.push_back(
-        {r.stamp, T_world_reference ? pipeline.toCalibratedCamera(*T_world_reference * r.T_reference_camera)
-                                    : r.T_world_camera});
-  }
-  run.map->value.keyframes.forEach([&](const auto& keyframe) {
-    run.keyframes.push_back(
-        {keyframe->sample.stamp, pipeline.toCalibratedCamera(keyframe->sample.T_world_camera)});
-  });
+  completeRun(run, pipeline);
   return run;
 }
 
@@ -103,6 +108,13 @@ nlohmann::json timingsJson(const DatasetRunResult& run) {
       f["tracking_ms"] = *tracking;
       per_stage["tracking"].push_back(*tracking);
     }
+    // The C2 and X slots' share of motion_tracking + local_map.
+    if (r.trace.stageMilliseconds(Stage::kLocalMapTracked)) {
+      f["matching_ms"] = r.matching_ms;
+      f["pose_optimisation_ms"] = r.pose_optimisation_ms;
+      per_stage["matching"].push_back(r.matching_ms);
+      per_stage["pose_optimisation"].push_back(r.pose_optimisation_ms);
+    }
     if (const auto total = r.trace.millisecondsBetween(Stage::kReceived, Stage::kPosePublished)) {
       f["end_to_end_ms"] = *total;
       end_to_end.push_back(*total);
@@ -114,87 +126,11 @@ nlohmann::json timingsJson(const DatasetRunResult& run) {
     summary[stage] = toJson(summarizeLatency(samples));
   summary["end_to_end"] = toJson(summarizeLatency(end_to_end));
 
-  nlohmann::json mapping_frames = nlohmann::json::array();
-  std::vector<double> mapping_total, mapping_cpu, bundle_adjustment;
-  nlohmann::json mapping_counts = {{"keyframes", run.mapping.size()}};
-  const auto count = [&](const char* key, int value) {
-    mapping_counts[key] = mapping_counts.value(key, 0) + value;
-  };
-  for (const KeyframeMappingReport& m : run.mapping) {
-    mapping_frames.push_back({{"keyframe", m.keyframe.value},
-                              {"total_ms", m.total_ms},
-                              {"cpu_ms", m.cpu_ms},
-                              {"insertion_ms", m.insertion_ms},
-                              {"landmark_culling_ms", m.landmark_culling_ms},
-                              {"triangulation_ms", m.triangulation_ms},
-                              {"fusion_ms", m.fusion_ms},
-                              {"bundle_adjustment_ms", m.bundle_adjustment_ms},
-                              {"keyframe_culling_ms", m.keyframe_culling_ms},
-                              {"bundle_adjusted", m.bundle_adjusted},
-                              {"bundle_adjustment_interrupted", m.bundle_adjustment_interrupted},
-                              {"bundle_adjustment_keyframes", m.bundle_adjustment_keyframes},
-                              {"bundle_adjustment_landmarks", m.bundle_adjustment_landmarks},
-                              {"bundle_adjustment_fixed_keyframes", m.bundle_adjustment_fixed_keyframes},
-                              {"bundle_adjustment_observations", m.bundle_adjustment_observations}});
-    mapping_total.push_back(m.total_ms);
-    mapping_cpu.push_back(m.cpu_ms);
-    if (m.bundle_adjusted) bundle_adjustment.push_back(m.bundle_adjustment_ms);
-    count("bundle_adjustments", m.bundle_adjusted);
-    count("bundle_adjustments_interrupted", m.bundle_adjustment_interrupted);
-    count("landmarks_culled", m.landmarks_culled);
-    count("landmarks_triangulated", m.landmarks_triangulated);
-    count("observations_added", m.observations_added);
-    count("landmarks_fused", m.landmarks_fused);
-    count("keyframes_culled", m.keyframes_culled);
-    count("observations_rejected", m.rejected_observations);
-  }
-  nlohmann::json mapping = {{"per_keyframe", mapping_frames},
-                            {"counts", mapping_counts},
-                            {"keyframe_ms", toJson(summarizeLatency(mapping_total))},
-                            {"keyframe_cpu_ms", toJson(summarizeLatency(mapping_cpu))},
-                            {"bundle_adjustment_ms", toJson(summarizeLatency(bundle_adjustment))}};
-  std::vector<double> place_recognition, place_recognition_cpu;
-  nlohmann::json looked_up = nlohmann::json::array();
-  for (const auto& p : run.place_recognition) {
-    place_recognition.push_back(p.total_ms);
-    place_recognition_cpu.push_back(p.cpu_ms);
-    looked_up.push_back({{"keyframe", p.keyframe.value},
-                         {"words_ms", p.words_ms},
-                         {"detection_ms", p.detection_ms},
-                         {"total_ms", p.total_ms},
-                         {"cpu_ms", p.cpu_ms},
-                         {"hypotheses", p.hypotheses}});
-  }
-  nlohmann::json closures = nlohmann::json::array();
-  for (const auto& l : run.loop_closures)
-    closures.push_back({{"keyframe", l.current.value},
-                        {"loop_keyframe", l.loop.value},
-                        {"stamp", l.stamp},
-                        {"inliers", l.inliers},
-                        {"verification_ms", l.verification_ms},
-                        {"fusion_ms", l.fusion_ms},
-                        {"essential_graph_ms", l.optimisation_ms},
-                        {"total_ms", l.total_ms},
-                        {"map_keyframes", l.keyframes},
-                        {"landmarks_fused", l.landmarks_fused},
-                        {"observations_added", l.observations_added},
-                        {"loop_edges", l.loop_edges},
-                        {"correction_m", l.correction_m},
-                        {"correction_deg", l.correction_deg},
-                        {"global_adjustment_ms", l.global_adjustment_ms},
-                        {"global_adjustment_keyframes", l.global_adjustment_keyframes},
-                        {"global_adjustment_landmarks", l.global_adjustment_landmarks},
-                        {"global_adjustment_interrupted", l.global_adjustment_interrupted}});
-  nlohmann::json loop_closing = {
-      {"keyframes_looked_up", run.place_recognition.size()},
-      {"per_keyframe", looked_up},
-      {"place_recognition_ms", toJson(summarizeLatency(place_recognition))},
-      {"place_recognition_cpu_ms", toJson(summarizeLatency(place_recognition_cpu))},
-      {"loops", closures}};
   return {{"frames", frames},
           {"summary_ms", summary},
-          {"mapping", mapping},
-          {"loop_closing", loop_closing},
+          {"counters", countersJson(run.counters)},
+          {"mapping", mappingJson(run.mapping)},
+          {"loop_closing", loopClosingJson(run.place_recognition, run.loop_closures)},
           {"frames_submitted", run.frames_submitted},
           {"frames_tracked", run.trajectory.size()},
           {"keyframes", run.keyframes.size()},

@@ -49,6 +49,10 @@ DatasetRunResult runOnDataset(const Dataset& dataset, Composition& composition,
                               const ComponentRegistry& registry, const CameraCalibration& calibration,
                               const DatasetRunOptions& options);
 
+// Fills everything but `results`, `frames_submitted` and `wall_seconds` from a stopped pipeline and the
+// results it produced (also used by modslamd --report-out, so both write the same outputs).
+void completeRun(DatasetRunResult& run, const SlamPipeline& pipeline);
+
 // Per-frame stage durations and their summaries, and per-keyframe mapping durations and counts with
 // theirs, as written to timings.json.
 nlohmann::json timingsJson(const DatasetRunResult& run);

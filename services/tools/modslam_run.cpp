@@ -12,20 +12,11 @@
 #include "services/evaluation/trajectory_evaluation.hpp"
 #include "services/pipeline/dataset_runner.hpp"
 #include "services/reporting/latency_statistics.hpp"
+#include "services/tools/config_calibration.hpp"
 
 using namespace modslam;
 
 namespace {
-
-// The config's `camera.calibration`: "dataset" (use what the dataset carries) or a calibration YAML path
-// relative to the config file.
-std::filesystem::path calibrationFromConfig(Composition& composition, const std::filesystem::path& config) {
-  const YAML::Node camera = composition.raw("camera");
-  if (!camera || !camera["calibration"]) return {};
-  const auto value = camera["calibration"].as<std::string>();
-  if (value == "dataset") return {};
-  return config.parent_path() / value;
-}
 
 void printSummary(const DatasetRunResult& run, const nlohmann::json& timings) {
   std::map<std::string, int> states;
@@ -39,8 +30,8 @@ void printSummary(const DatasetRunResult& run, const nlohmann::json& timings) {
             << ", wall time " << run.wall_seconds << " s ("
             << (run.wall_seconds > 0 ? double(run.results.size()) / run.wall_seconds : 0.0) << " fps)\n";
   std::cout << "timing (ms)           p50      p90      p99      max\n";
-  for (const char* stage :
-       {"features", "motion_tracking", "local_map", "keyframe_decision", "tracking", "end_to_end"}) {
+  for (const char* stage : {"features", "matching", "pose_optimisation", "motion_tracking", "local_map",
+                            "keyframe_decision", "tracking", "end_to_end"}) {
     if (!timings["summary_ms"].contains(stage)) continue;
     const auto& s = timings["summary_ms"][stage];
     std::printf("  %-18s %8.2f %8.2f %8.2f %8.2f\n", stage, s["p50_ms"].get<double>(),

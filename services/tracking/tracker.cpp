@@ -8,6 +8,7 @@
 
 #include "components/place_recognition/place_scoring.hpp"
 #include "core/logging/log.hpp"
+#include "core/timing/stopwatch.hpp"
 
 namespace modslam {
 
@@ -170,7 +171,7 @@ int Tracker::optimisePose(FrameState& frame, const CorrespondenceSet<C2FeatureLa
   input.landmark_positions.reserve(matches.size());
   for (const auto& m : matches)
     input.landmark_positions.push_back(findLandmark(m.landmark)->position_world);
-  const SamplePoseEstimate estimate = slots_.pose->estimate(input);
+  const SamplePoseEstimate estimate = estimatePose(input);
   std::fill(frame.landmarks.begin(), frame.landmarks.end(), LandmarkId());
   if (!estimate.valid) return 0;
   frame.T_world_camera = estimate.T_world_camera.pose;
@@ -193,10 +194,10 @@ bool Tracker::trackLastFrame(FrameState& frame, const SE3& predicted) {
   ProjectionMatchInput input{
       frame.features.get(),       &frame.grid, &camera_, bf_, predicted, &candidates, nullptr,
       settings_.last_frame_radius};
-  auto matches = slots_.matcher->match(input);
+  auto matches = matchByProjection(input);
   if (static_cast<int>(matches.size()) < settings_.min_motion_matches) {
     input.radius *= 2;  // a sudden acceleration: search wider before giving up
-    matches = slots_.matcher->match(input);
+    matches = matchByProjection(input);
   }
   if (static_cast<int>(matches.size()) < settings_.min_motion_matches) return false;
   return optimisePose(frame, matches) >= 10;
@@ -272,7 +273,7 @@ int Tracker::trackLocalMap(FrameState& frame, float radius, int& match_count,
     }
   const ProjectionMatchInput input{frame.features.get(), &frame.grid, &camera_, bf_,
                                    frame.T_world_camera, &candidates, &taken,   radius};
-  const auto found = slots_.matcher->match(input);
+  const auto found = matchByProjection(input);
   all.items.insert(all.items.end(), found.items.begin(), found.items.end());
   match_count = static_cast<int>(all.size());
   const int inliers = optimisePose(frame, all);
@@ -484,6 +485,28 @@ void Tracker::followLoopCorrections() {
 }
 
 TrackingResult Tracker::track(TracedFrame traced) {
+  matching_ms_ = pose_optimisation_ms_ = 0;
+  TrackingResult result = trackFrame(std::move(traced));
+  result.matching_ms = matching_ms_;
+  result.pose_optimisation_ms = pose_optimisation_ms_;
+  return result;
+}
+
+CorrespondenceSet<C2FeatureLandmark> Tracker::matchByProjection(const ProjectionMatchInput& input) {
+  Stopwatch watch;
+  auto matches = slots_.matcher->match(input);
+  matching_ms_ += watch.lapMs();
+  return matches;
+}
+
+SamplePoseEstimate Tracker::estimatePose(const PoseOptimizationInput& input) {
+  Stopwatch watch;
+  auto estimate = slots_.pose->estimate(input);
+  pose_optimisation_ms_ += watch.lapMs();
+  return estimate;
+}
+
+TrackingResult Tracker::trackFrame(TracedFrame traced) {
   TrackingResult result;
   result.stamp = stampOf(traced.frame);
   result.sequence = std::visit([](const auto& f) { return f.sequence; }, traced.frame);

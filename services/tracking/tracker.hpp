@@ -109,6 +109,10 @@ class Tracker {
   // Landmark as the tracker sees it now: from the pinned snapshot, else from its pending set.
   const Landmark* findLandmark(LandmarkId id) const;
 
+  TrackingResult trackFrame(TracedFrame traced);
+  // The C2 matcher and X pose-optimiser slots, timed into matching_ms_ / pose_optimisation_ms_.
+  CorrespondenceSet<C2FeatureLandmark> matchByProjection(const ProjectionMatchInput& input);
+  SamplePoseEstimate estimatePose(const PoseOptimizationInput& input);
   std::shared_ptr<const FeatureSet> extractFeatures(const SensorFrame& frame, std::string& error);
   void initialise(FrameState& frame, TrackingResult& result);
   bool trackLastFrame(FrameState& frame, const SE3& predicted);
@@ -132,6 +136,7 @@ class Tracker {
   IdAllocator<SampleId>& sample_ids_;
   IdAllocator<LandmarkId>& landmark_ids_;
   PlaceRecognition place_recognition_;
+  double matching_ms_ = 0, pose_optimisation_ms_ = 0;  // of the frame being tracked
   // The map's loop-correction epoch the tracker's own state (last poses, pending landmarks) is expressed in.
   std::uint64_t correction_epoch_ = 0;
 

@@ -45,6 +45,9 @@ struct TrackingResult {
   SampleId reference_keyframe;
   SE3 T_reference_camera;
   FrameTrace trace;
+  // Wall time inside the frame's C2 projection-matcher calls and its X pose-optimiser calls, summed over the
+  // motion and local-map stages: how those two stages split between the roles.
+  double matching_ms = 0, pose_optimisation_ms = 0;
 };
 
 }  // namespace modslam

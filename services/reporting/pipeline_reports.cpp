@@ -1,0 +1,121 @@
+#include "services/reporting/pipeline_reports.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include "services/reporting/latency_statistics.hpp"
+
+namespace modslam {
+
+nlohmann::json mappingJson(const std::vector<KeyframeMappingReport>& mapping) {
+  nlohmann::json mapping_frames = nlohmann::json::array();
+  std::vector<double> mapping_total, mapping_cpu, bundle_adjustment;
+  nlohmann::json mapping_counts = {{"keyframes", mapping.size()}};
+  const auto count = [&](const char* key, int value) {
+    mapping_counts[key] = mapping_counts.value(key, 0) + value;
+  };
+  for (const KeyframeMappingReport& m : mapping) {
+    mapping_frames.push_back({{"keyframe", m.keyframe.value},
+                              {"stamp", m.stamp},
+                              {"map_keyframes", m.map_keyframes},
+                              {"map_landmarks", m.map_landmarks},
+                              {"total_ms", m.total_ms},
+                              {"cpu_ms", m.cpu_ms},
+                              {"insertion_ms", m.insertion_ms},
+                              {"landmark_culling_ms", m.landmark_culling_ms},
+                              {"triangulation_ms", m.triangulation_ms},
+                              {"fusion_ms", m.fusion_ms},
+                              {"bundle_adjustment_ms", m.bundle_adjustment_ms},
+                              {"keyframe_culling_ms", m.keyframe_culling_ms},
+                              {"bundle_adjusted", m.bundle_adjusted},
+                              {"bundle_adjustment_interrupted", m.bundle_adjustment_interrupted},
+                              {"bundle_adjustment_keyframes", m.bundle_adjustment_keyframes},
+                              {"bundle_adjustment_landmarks", m.bundle_adjustment_landmarks},
+                              {"bundle_adjustment_fixed_keyframes", m.bundle_adjustment_fixed_keyframes},
+                              {"bundle_adjustment_observations", m.bundle_adjustment_observations}});
+    mapping_total.push_back(m.total_ms);
+    mapping_cpu.push_back(m.cpu_ms);
+    if (m.bundle_adjusted) bundle_adjustment.push_back(m.bundle_adjustment_ms);
+    count("bundle_adjustments", m.bundle_adjusted);
+    count("bundle_adjustments_interrupted", m.bundle_adjustment_interrupted);
+    count("landmarks_culled", m.landmarks_culled);
+    count("landmarks_triangulated", m.landmarks_triangulated);
+    count("observations_added", m.observations_added);
+    count("landmarks_fused", m.landmarks_fused);
+    count("keyframes_culled", m.keyframes_culled);
+    count("observations_rejected", m.rejected_observations);
+  }
+  return {{"per_keyframe", mapping_frames},
+          {"counts", mapping_counts},
+          {"keyframe_ms", toJson(summarizeLatency(mapping_total))},
+          {"keyframe_cpu_ms", toJson(summarizeLatency(mapping_cpu))},
+          {"bundle_adjustment_ms", toJson(summarizeLatency(bundle_adjustment))}};
+}
+
+nlohmann::json loopClosingJson(const std::vector<PlaceRecognitionReport>& place_recognition,
+                               const std::vector<LoopClosureReport>& loop_closures) {
+  std::vector<double> total_ms, cpu_ms;
+  nlohmann::json looked_up = nlohmann::json::array();
+  for (const auto& p : place_recognition) {
+    total_ms.push_back(p.total_ms);
+    cpu_ms.push_back(p.cpu_ms);
+    looked_up.push_back({{"keyframe", p.keyframe.value},
+                         {"words_ms", p.words_ms},
+                         {"detection_ms", p.detection_ms},
+                         {"total_ms", p.total_ms},
+                         {"cpu_ms", p.cpu_ms},
+                         {"hypotheses", p.hypotheses}});
+  }
+  nlohmann::json closures = nlohmann::json::array();
+  for (const auto& l : loop_closures)
+    closures.push_back({{"keyframe", l.current.value},
+                        {"loop_keyframe", l.loop.value},
+                        {"stamp", l.stamp},
+                        {"inliers", l.inliers},
+                        {"verification_ms", l.verification_ms},
+                        {"fusion_ms", l.fusion_ms},
+                        {"essential_graph_ms", l.optimisation_ms},
+                        {"total_ms", l.total_ms},
+                        {"map_keyframes", l.keyframes},
+                        {"landmarks_fused", l.landmarks_fused},
+                        {"observations_added", l.observations_added},
+                        {"loop_edges", l.loop_edges},
+                        {"correction_m", l.correction_m},
+                        {"correction_deg", l.correction_deg},
+                        {"global_adjustment_ms", l.global_adjustment_ms},
+                        {"global_adjustment_keyframes", l.global_adjustment_keyframes},
+                        {"global_adjustment_landmarks", l.global_adjustment_landmarks},
+                        {"global_adjustment_interrupted", l.global_adjustment_interrupted}});
+  return {{"keyframes_looked_up", place_recognition.size()},
+          {"per_keyframe", looked_up},
+          {"place_recognition_ms", toJson(summarizeLatency(total_ms))},
+          {"place_recognition_cpu_ms", toJson(summarizeLatency(cpu_ms))},
+          {"loops", closures}};
+}
+
+nlohmann::json countersJson(const PipelineCounters& c) {
+  const auto queue = [](const QueueCounters& q) {
+    return nlohmann::json{{"pushed", q.pushed},
+                          {"popped", q.popped},
+                          {"dropped", q.dropped},
+                          {"high_water", q.high_water},
+                          {"capacity", q.capacity}};
+  };
+  std::uint64_t rejected = 0;
+  for (const auto& [reason, n] : c.rejected)
+    rejected += n;
+  return {{"input_queue", queue(c.input)},
+          {"results_queue", queue(c.results)},
+          {"keyframe_queue", queue(c.keyframes)},
+          {"loop_keyframe_queue", queue(c.loop_keyframes)},
+          {"rejected", c.rejected},
+          {"frames_rejected", rejected},
+          {"frames_dropped", c.input.dropped},
+          {"tracked", c.tracked},
+          {"lost", c.lost},
+          {"keyframes_inserted", c.keyframes_inserted},
+          {"mapping_failures", c.mapping_failures},
+          {"loops_closed", c.loops_closed},
+          {"loop_closing_failures", c.loop_closing_failures}};
+}
+
+}  // namespace modslam

@@ -1,0 +1,24 @@
+// The mapping and loop-closing groups' reports and the pipeline's counters as JSON: one shape for
+// modslam_run's timings.json and modslamd's --report-out file, which modslam_bench reads from either.
+#pragma once
+
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "services/loop_closing/loop_closer.hpp"
+#include "services/mapping/local_mapper.hpp"
+#include "services/pipeline/slam_pipeline.hpp"
+
+namespace modslam {
+
+// {"per_keyframe": [...], "counts": {...}, "keyframe_ms", "keyframe_cpu_ms", "bundle_adjustment_ms"}
+nlohmann::json mappingJson(const std::vector<KeyframeMappingReport>& mapping);
+// {"keyframes_looked_up", "per_keyframe": [...], "place_recognition_ms", "place_recognition_cpu_ms",
+//  "loops": [...]}
+nlohmann::json loopClosingJson(const std::vector<PlaceRecognitionReport>& place_recognition,
+                               const std::vector<LoopClosureReport>& loop_closures);
+// Queue counters, rejections by reason, frames dropped, tracked/lost, keyframes, loops and failures.
+nlohmann::json countersJson(const PipelineCounters& counters);
+
+}  // namespace modslam
