@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The main job on the built-in default: installs what is missing, builds Release, renders the default
 # synthetic sequence (once; it is cached in build/demo/), runs it through modslam and prints accuracy and
-# timing. Usage: bringup/demo.sh [--frames N] [--trajectory loop|line|figure8|shake]
+# timing, then benchmarks it (modslam_bench: 3 runs beside OpenCV's RGB-D odometry) and prints the summary
+# table; the report with plots is build/demo/bench_<trajectory>_<frames>/report.md.
+# Usage: bringup/demo.sh [--frames N] [--trajectory loop|line|figure8|shake]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 frames=600
@@ -28,3 +30,6 @@ config=bringup/config/synthetic_rgbd.yaml
 # (idle priority on a small machine) see the camera move farther between the keyframes they can take.
 echo "== running $config on $sequence (tracking, mapping and loop-closing threads; frames at the recorded 30 Hz)"
 "$bin/modslam_run" --config "$config" --dataset "$sequence" --out build/demo/run_${trajectory}_${frames} --realtime
+
+echo "== benchmarking it: 3 runs at 30 Hz beside OpenCV's RGB-D odometry (modslam_bench; about 3 minutes)"
+"$bin/modslam_bench" --dataset "$sequence" --config "$config" --runs 3 --out build/demo/bench_${trajectory}_${frames}

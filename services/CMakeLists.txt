@@ -5,7 +5,7 @@ list(FILTER MODSLAM_SERVICE_SOURCES EXCLUDE REGEX "/tools/")
 add_library(modslam_services ${MODSLAM_SERVICE_SOURCES})
 target_link_libraries(modslam_services
   PUBLIC modslam_components modslam_idl opencv_imgcodecs nlohmann_json::nlohmann_json
-  PRIVATE modslam_warnings)
+  PRIVATE modslam_warnings opencv_rgbd)
 
 # One executable per file in tools/: tools/modslam_eval.cpp -> bin/modslam_eval.
 file(GLOB MODSLAM_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.cpp)
@@ -14,3 +14,5 @@ foreach(tool_source ${MODSLAM_TOOL_SOURCES})
   add_executable(${tool_name} ${tool_source})
   target_link_libraries(${tool_name} PRIVATE modslam_services CLI11::CLI11 modslam_warnings)
 endforeach()
+# modslam_bench finds the shipped configs and reference values in the source tree.
+target_compile_definitions(modslam_bench PRIVATE MODSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

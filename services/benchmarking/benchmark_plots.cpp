@@ -1,0 +1,217 @@
+#include "services/benchmarking/benchmark_plots.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "services/reporting/chart.hpp"
+
+namespace modslam {
+
+namespace {
+
+struct Plane {
+  int u = 0, v = 1;  // the two axes of the ground truth with the largest extent
+  std::string name() const { return std::string(1, "xyz"[u]) + "-" + std::string(1, "xyz"[v]); }
+};
+
+Plane widestPlane(const std::vector<AbsoluteError>& errors) {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(INFINITY), hi = Eigen::Vector3d::Constant(-INFINITY);
+  for (const auto& e : errors) {
+    lo = lo.cwiseMin(e.gt_position);
+    hi = hi.cwiseMax(e.gt_position);
+  }
+  const Eigen::Vector3d extent = hi - lo;
+  std::array<int, 3> axes = {0, 1, 2};
+  std::sort(axes.begin(), axes.end(), [&](int a, int b) { return extent[a] > extent[b]; });
+  return {std::min(axes[0], axes[1]), std::max(axes[0], axes[1])};
+}
+
+std::vector<cv::Point2d> projected(const std::vector<AbsoluteError>& errors, const Plane& plane,
+                                   bool estimate) {
+  std::vector<cv::Point2d> points;
+  for (const auto& e : errors) {
+    const Eigen::Vector3d& p = estimate ? e.est_position_aligned : e.gt_position;
+    points.emplace_back(p[plane.u], p[plane.v]);
+  }
+  return points;
+}
+
+std::vector<cv::Point2d> errorOverTime(const std::vector<AbsoluteError>& errors, double start) {
+  std::vector<cv::Point2d> points;
+  for (const auto& e : errors)
+    points.emplace_back(e.gt_stamp - start, 100 * e.error_m);
+  return points;
+}
+
+struct Loop {
+  double stamp;
+  std::string label;
+};
+
+std::vector<Loop> loopsOf(const RunFigures& run) {
+  std::vector<Loop> loops;
+  for (const auto& loop : jsonAt(run.timings, {"loop_closing", "loops"}))
+    loops.push_back({loop["stamp"].get<double>(), "loop " + std::to_string(loop["keyframe"].get<long>()) +
+                                                      "-" +
+                                                      std::to_string(loop["loop_keyframe"].get<long>())});
+  return loops;
+}
+
+double percentile(std::vector<double> samples, double fraction) {
+  if (samples.empty()) return 0;
+  std::sort(samples.begin(), samples.end());
+  return samples[std::min(samples.size() - 1, std::size_t(fraction * double(samples.size() - 1) + 0.5))];
+}
+
+void trajectoryPlots(const BenchmarkInputs& inputs, const RunFigures& run,
+                     const std::filesystem::path& directory, std::vector<std::string>& files) {
+  if (!run.final_accuracy) return;
+  const auto& errors = run.final_accuracy->ate_errors;
+  const Plane plane = widestPlane(errors);
+  const double start = errors.empty() ? 0.0 : errors.front().gt_stamp;
+  const std::string method = "modslam (final, run " + std::to_string(run.index) + ")";
+
+  LineChart top({.title = "Trajectory from above (" + plane.name() + " plane), aligned to ground truth",
+                 .x_label = std::string(1, "xyz"[plane.u]) + " (m)",
+                 .y_label = std::string(1, "xyz"[plane.v]) + " (m)",
+                 .equal_axes = true});
+  top.add({"ground truth", projected(errors, plane, false)});
+  top.add({method, projected(errors, plane, true)});
+  for (const auto& baseline : inputs.baselines)
+    if (baseline.accuracy)
+      top.add(
+          {odometryBaselineName(baseline.run.kind), projected(baseline.accuracy->ate_errors, plane, true)});
+  for (const Loop& loop : loopsOf(run)) {
+    const auto nearest = std::min_element(errors.begin(), errors.end(), [&](const auto& a, const auto& b) {
+      return std::abs(a.gt_stamp - loop.stamp) < std::abs(b.gt_stamp - loop.stamp);
+    });
+    if (nearest != errors.end())
+      top.addPoint({nearest->est_position_aligned[plane.u], nearest->est_position_aligned[plane.v]},
+                   loop.label);
+  }
+  top.save(directory / "trajectory_top.png");
+  files.push_back("trajectory_top.png");
+
+  LineChart error({.title = "Absolute trajectory error over time (after alignment)",
+                   .x_label = "time (s)",
+                   .y_label = "ATE (cm)",
+                   .y_from_zero = true});
+  error.add({"ground truth", {}});  // keeps each method's colour the same as in the top view
+  error.add({method, errorOverTime(errors, start)});
+  for (const auto& baseline : inputs.baselines)
+    if (baseline.accuracy)
+      error.add(
+          {odometryBaselineName(baseline.run.kind), errorOverTime(baseline.accuracy->ate_errors, start)});
+  if (run.online_accuracy)
+    error.add({"modslam (online, as published)", errorOverTime(run.online_accuracy->ate_errors, start)});
+  for (const Loop& loop : loopsOf(run))
+    error.addVerticalMarker(loop.stamp - start, loop.label);
+  error.save(directory / "trajectory_error.png");
+  files.push_back("trajectory_error.png");
+}
+
+void latencyHistogram(const BenchmarkInputs& inputs, const std::filesystem::path& directory,
+                      std::vector<std::string>& files) {
+  const bool dds = inputs.settings.mode == BenchmarkMode::dds;
+  std::map<std::string, std::vector<double>> pooled;
+  for (const auto& run : inputs.runs)
+    for (const auto& [stage, samples] : run.stage_ms)
+      pooled[stage].insert(pooled[stage].end(), samples.begin(), samples.end());
+  const std::string total = dds ? "publish_to_receive" : "end_to_end";
+  if (pooled[total].empty()) return;
+  // Clipped at the largest series' p99.9, so one outlier does not squeeze the rest into a few bins.
+  double upper = percentile(pooled[total], 0.999);
+  for (const auto& baseline : inputs.baselines)
+    upper = std::max(upper, percentile(baseline.run.frame_ms, 0.999));
+  HistogramChart histogram({.title = std::string("Latency over every frame of every run (") +
+                                     (dds ? "sensor publish -> pose received" : "frame in -> pose out") + ")",
+                            .x_label = "ms",
+                            .y_label = "frames",
+                            .y_from_zero = true},
+                           60, upper);
+  histogram.add(total, pooled[total]);
+  for (const char* stage : {"tracking", "features"})
+    if (!pooled[stage].empty()) histogram.add(stage, pooled[stage]);
+  for (const auto& baseline : inputs.baselines)
+    histogram.add(odometryBaselineName(baseline.run.kind) + " (per frame)", baseline.run.frame_ms);
+  histogram.addVerticalMarker(percentile(pooled[total], 0.5), total + " p50");
+  histogram.addVerticalMarker(percentile(pooled[total], 0.99), total + " p99");
+  histogram.save(directory / "latency_histogram.png");
+  files.push_back("latency_histogram.png");
+}
+
+void stageTimings(const RunFigures& run, const std::filesystem::path& directory,
+                  std::vector<std::string>& files) {
+  const auto& frames = jsonAt(run.timings, {"frames"});
+  if (frames.empty()) return;
+  const double start = frames.front()["stamp"].get<double>();
+  LineChart chart({.title = "Stage timings over the sequence (run " + std::to_string(run.index) + ")",
+                   .x_label = "time (s)",
+                   .y_label = "ms",
+                   .y_from_zero = true,
+                   .line_thickness = 1});
+  for (const char* stage :
+       {"features", "matching", "pose_optimisation", "local_map", "keyframe_decision", "tracking"}) {
+    ChartSeries series{stage, {}};
+    const std::string key = std::string(stage) + "_ms";
+    for (const auto& frame : frames)
+      if (frame.contains(key))
+        series.points.emplace_back(frame["stamp"].get<double>() - start, frame[key].get<double>());
+    chart.add(std::move(series));
+  }
+  for (const Loop& loop : loopsOf(run))
+    chart.addVerticalMarker(loop.stamp - start, loop.label);
+  chart.save(directory / "stage_timings.png");
+  files.push_back("stage_timings.png");
+}
+
+void mapSize(const RunFigures& run, const std::filesystem::path& directory, std::vector<std::string>& files) {
+  const auto& keyframes = jsonAt(run.timings, {"mapping", "per_keyframe"});
+  const auto& frames = jsonAt(run.timings, {"frames"});
+  if (keyframes.empty() || frames.empty()) return;
+  const double start = frames.front()["stamp"].get<double>();
+  ChartSeries landmarks{"landmarks", {}}, count{"keyframes", {}};
+  for (const auto& k : keyframes) {
+    const double t = k["stamp"].get<double>() - start;
+    landmarks.points.emplace_back(t, k["map_landmarks"].get<double>());
+    count.points.emplace_back(t, k["map_keyframes"].get<double>());
+  }
+  LineChart top({.title = "Map size over time (run " + std::to_string(run.index) + ")",
+                 .x_label = "time (s)",
+                 .y_label = "landmarks",
+                 .height = 500,
+                 .y_from_zero = true});
+  top.add(std::move(landmarks));
+  LineChart bottom({.x_label = "time (s)", .y_label = "keyframes", .height = 500, .y_from_zero = true});
+  bottom.add({"", {}});  // second palette colour, as in the legend-less pair above
+  bottom.add(std::move(count));
+  for (const Loop& loop : loopsOf(run)) {
+    top.addVerticalMarker(loop.stamp - start, loop.label);
+    bottom.addVerticalMarker(loop.stamp - start, loop.label);
+  }
+  cv::Mat both;
+  cv::vconcat(top.render(), bottom.render(), both);
+  const auto path = directory / "map_size.png";
+  if (!cv::imwrite(path.string(), both)) throw std::runtime_error("cannot write " + path.string());
+  files.push_back("map_size.png");
+}
+
+}  // namespace
+
+std::vector<std::string> writeBenchmarkPlots(const BenchmarkInputs& inputs,
+                                             const std::filesystem::path& directory) {
+  std::vector<std::string> files;
+  const int median = medianRun(inputs.runs);
+  if (median >= 0) trajectoryPlots(inputs, inputs.runs[median], directory, files);
+  latencyHistogram(inputs, directory, files);
+  if (median >= 0) {
+    stageTimings(inputs.runs[median], directory, files);
+    mapSize(inputs.runs[median], directory, files);
+  }
+  return files;
+}
+
+}  // namespace modslam

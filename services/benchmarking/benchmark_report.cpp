@@ -1,0 +1,294 @@
+#include "services/benchmarking/benchmark_report.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+#include <fstream>
+#include <sstream>
+#include <sys/utsname.h>
+#include <thread>
+
+#include <yaml-cpp/yaml.h>
+
+#include "services/reporting/latency_statistics.hpp"
+
+namespace modslam {
+
+namespace {
+
+double medianOf(std::vector<double> values) {
+  if (values.empty()) return std::nan("");
+  std::sort(values.begin(), values.end());
+  const std::size_t n = values.size();
+  return n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+}
+
+nlohmann::json number(double value) {
+  return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json();
+}
+
+nlohmann::json summaryOf(std::vector<double> samples) {
+  return toJson(summarizeLatency(std::move(samples)));
+}
+
+std::string cpuModel() {
+  std::ifstream in("/proc/cpuinfo");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+  return "unknown CPU";
+}
+
+nlohmann::json machine() {
+  utsname name{};
+  ::uname(&name);
+  return {{"cpu", cpuModel()},
+          {"cores", std::thread::hardware_concurrency()},
+          {"kernel", std::string(name.sysname) + " " + name.release}};
+}
+
+std::string utcNow() {
+  const std::time_t now = std::time(nullptr);
+  char text[32];
+  std::strftime(text, sizeof text, "%Y-%m-%d %H:%M:%S UTC", std::gmtime(&now));
+  return text;
+}
+
+nlohmann::json processJson(const ProcessRecord& p) {
+  return {{"name", p.name},
+          {"exit_code", p.usage.exit_code},
+          {"wall_s", p.usage.wall_seconds},
+          {"cpu_s", p.usage.cpuSeconds()},
+          {"user_cpu_s", p.usage.user_cpu_seconds},
+          {"system_cpu_s", p.usage.system_cpu_seconds},
+          {"cpu_load_cores", p.usage.cpuLoad()},
+          {"peak_rss_mib", p.usage.peak_rss_mib}};
+}
+
+std::vector<double> collect(const nlohmann::json& items, const char* key) {
+  std::vector<double> out;
+  for (const auto& item : items)
+    if (item.contains(key) && item[key].is_number()) out.push_back(item[key].get<double>());
+  return out;
+}
+
+nlohmann::json runJson(const RunFigures& run) {
+  nlohmann::json j = {{"index", run.index}, {"succeeded", run.succeeded}};
+  if (!run.failure.empty()) j["failure"] = run.failure;
+  nlohmann::json processes = nlohmann::json::array();
+  for (const auto& p : run.processes)
+    processes.push_back(processJson(p));
+  j["processes"] = processes;
+  if (!run.succeeded) return j;
+  if (run.final_accuracy) j["accuracy"]["final"] = toJson(*run.final_accuracy);
+  if (run.online_accuracy) j["accuracy"]["online"] = toJson(*run.online_accuracy);
+  if (!run.accuracy_note.empty()) j["accuracy_note"] = run.accuracy_note;
+  j["frames"] = {{"expected", run.frames_expected},
+                 {"processed", run.frames_processed},
+                 {"dropped", run.framesDropped()},
+                 {"with_pose", run.frames_with_pose},
+                 {"lost", run.frames_lost},
+                 {"rejected", run.frames_rejected},
+                 {"fps", run.fps}};
+  for (const auto& [stage, samples] : run.stage_ms)
+    j["latency_ms"][stage] = summaryOf(samples);
+  const auto& mapping = jsonAt(run.timings, {"mapping"});
+  j["mapping"] = {{"keyframes", jsonAt(mapping, {"counts", "keyframes"})},
+                  {"keyframe_ms", jsonAt(mapping, {"keyframe_ms"})},
+                  {"bundle_adjustment_ms", jsonAt(mapping, {"bundle_adjustment_ms"})}};
+  const auto& loop_closing = jsonAt(run.timings, {"loop_closing"});
+  j["loop_closing"] = {{"keyframes_looked_up", jsonAt(loop_closing, {"keyframes_looked_up"})},
+                       {"place_recognition_ms", jsonAt(loop_closing, {"place_recognition_ms"})},
+                       {"loops", jsonAt(loop_closing, {"loops"})}};
+  j["map"] = {{"keyframes", jsonAt(run.timings, {"keyframes"})},
+              {"landmarks", jsonAt(run.timings, {"map_points"})}};
+  return j;
+}
+
+// Median over runs of each figure of an accuracy block ("final" or "online").
+nlohmann::json medianAccuracy(const std::vector<const RunFigures*>& runs, bool final_trajectory) {
+  std::vector<nlohmann::json> blocks;
+  for (const RunFigures* run : runs) {
+    const auto& accuracy = final_trajectory ? run->final_accuracy : run->online_accuracy;
+    if (accuracy) blocks.push_back(toJson(*accuracy));
+  }
+  if (blocks.empty()) return nullptr;
+  nlohmann::json out = {{"runs", blocks.size()}};
+  for (const char* key : {"ate_rmse_m", "ate_mean_m", "ate_median_m", "ate_max_m", "rpe_trans_rmse_m",
+                          "rpe_rot_rmse_deg", "matched_poses", "est_poses", "rpe_pairs"})
+    out[key] = number(medianOf(collect(blocks, key)));
+  out["ate_rmse_m_per_run"] = collect(blocks, "ate_rmse_m");
+  return out;
+}
+
+double ratio(const nlohmann::json& numerator, const nlohmann::json& denominator) {
+  if (!numerator.is_number() || !denominator.is_number()) return std::nan("");
+  const double d = denominator.get<double>();
+  return d > 0 ? numerator.get<double>() / d : std::nan("");
+}
+
+}  // namespace
+
+int medianRun(const std::vector<RunFigures>& runs) {
+  std::vector<std::pair<double, int>> ranked;
+  int first_success = -1;
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    if (!runs[i].succeeded) continue;
+    if (first_success < 0) first_success = int(i);
+    if (runs[i].final_accuracy) ranked.emplace_back(runs[i].final_accuracy->ate_m.rmse, int(i));
+  }
+  if (ranked.empty()) return first_success;
+  std::sort(ranked.begin(), ranked.end());
+  return ranked[(ranked.size() - 1) / 2].second;
+}
+
+nlohmann::json referenceValuesFor(const std::filesystem::path& file, const std::filesystem::path& dataset) {
+  nlohmann::json out = nlohmann::json::array();
+  if (file.empty() || !std::filesystem::exists(file)) return out;
+  const std::string name = std::filesystem::weakly_canonical(dataset).filename().string();
+  try {
+    const YAML::Node root = YAML::LoadFile(file.string());
+    if (!root["references"].IsSequence())
+      throw std::runtime_error(file.string() + ": `references` must be a list");
+    for (const auto& entry : root["references"]) {
+      if (entry["dataset"].as<std::string>() != name) continue;
+      nlohmann::json j = {{"system", entry["system"].as<std::string>()},
+                          {"source", entry["source"].as<std::string>()}};
+      for (const char* key : {"ate_rmse_cm", "tracking_median_ms", "ms_per_frame", "mapping_mean_ms"})
+        if (entry[key]) j[key] = entry[key].as<double>();
+      out.push_back(j);
+    }
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(file.string() + ": " + e.what());
+  }
+  return out;
+}
+
+nlohmann::json benchmarkReport(const BenchmarkInputs& inputs) {
+  const Dataset& dataset = *inputs.dataset;
+  const BenchmarkSettings& settings = inputs.settings;
+  nlohmann::json report;
+  report["generated"] = utcNow();
+  report["machine"] = machine();
+  report["dataset"] = {
+      {"path", std::filesystem::weakly_canonical(settings.dataset).string()},
+      {"name", std::filesystem::weakly_canonical(settings.dataset).filename().string()},
+      {"kind", dataset.kind()},
+      {"sensor", std::holds_alternative<StereoCalibration>(dataset.calibration()) ? "stereo" : "rgbd"},
+      {"frames", dataset.size()},
+      {"ground_truth_poses", dataset.groundTruth().size()}};
+  report["settings"] = {{"config", settings.config.string()},
+                        {"mode", benchmarkModeName(settings.mode)},
+                        {"runs", settings.runs},
+                        {"paced", settings.paced},
+                        {"max_frames", settings.max_frames}};
+
+  std::vector<const RunFigures*> succeeded;
+  nlohmann::json runs = nlohmann::json::array();
+  for (const auto& run : inputs.runs) {
+    runs.push_back(runJson(run));
+    if (run.succeeded) succeeded.push_back(&run);
+  }
+  report["runs"] = runs;
+  report["runs_succeeded"] = succeeded.size();
+  report["median_run"] = medianRun(inputs.runs);
+
+  nlohmann::json aggregate;
+  aggregate["accuracy"] = {{"final", medianAccuracy(succeeded, true)},
+                           {"online", medianAccuracy(succeeded, false)}};
+  std::map<std::string, std::vector<double>> pooled;
+  std::vector<double> mapping_ms, mapping_cpu_ms, bundle_adjustment_ms, place_recognition_ms, correction_ms,
+      essential_graph_ms, global_adjustment_ms, loops, dropped, lost, fps, keyframes;
+  std::map<std::string, std::vector<nlohmann::json>> processes;
+  for (const RunFigures* run : succeeded) {
+    for (const auto& [stage, samples] : run->stage_ms)
+      pooled[stage].insert(pooled[stage].end(), samples.begin(), samples.end());
+    const auto& mapping = jsonAt(run->timings, {"mapping", "per_keyframe"});
+    for (const auto& m : mapping) {
+      mapping_ms.push_back(m["total_ms"]);
+      mapping_cpu_ms.push_back(m["cpu_ms"]);
+      if (m["bundle_adjusted"].get<bool>()) bundle_adjustment_ms.push_back(m["bundle_adjustment_ms"]);
+    }
+    keyframes.push_back(double(mapping.size()));
+    const auto& loop_closing = jsonAt(run->timings, {"loop_closing"});
+    for (const double ms : collect(jsonAt(loop_closing, {"per_keyframe"}), "total_ms"))
+      place_recognition_ms.push_back(ms);
+    const auto& run_loops = jsonAt(loop_closing, {"loops"});
+    for (const auto& loop : run_loops) {
+      correction_ms.push_back(loop["total_ms"]);
+      essential_graph_ms.push_back(loop["essential_graph_ms"]);
+      global_adjustment_ms.push_back(loop["global_adjustment_ms"]);
+    }
+    loops.push_back(double(run_loops.size()));
+    dropped.push_back(double(run->framesDropped()));
+    lost.push_back(double(run->frames_lost));
+    fps.push_back(run->fps);
+    for (const auto& p : run->processes)
+      processes[p.name].push_back(processJson(p));
+  }
+  for (const auto& [stage, samples] : pooled)
+    aggregate["latency_ms"][stage] = summaryOf(samples);
+  aggregate["frames"] = {
+      {"expected", inputs.runs.empty() ? 0 : inputs.runs.front().frames_expected},
+      {"dropped_median", number(medianOf(dropped))},
+      {"dropped_max", dropped.empty() ? nlohmann::json()
+                                      : nlohmann::json(*std::max_element(dropped.begin(), dropped.end()))},
+      {"lost_median", number(medianOf(lost))},
+      {"fps_median", number(medianOf(fps))}};
+  aggregate["mapping"] = {{"keyframes_median", number(medianOf(keyframes))},
+                          {"keyframe_ms", summaryOf(mapping_ms)},
+                          {"keyframe_cpu_ms", summaryOf(mapping_cpu_ms)},
+                          {"bundle_adjustment_ms", summaryOf(bundle_adjustment_ms)}};
+  aggregate["loop_closing"] = {{"place_recognition_ms", summaryOf(place_recognition_ms)},
+                               {"loops_median", number(medianOf(loops))},
+                               {"correction_ms", summaryOf(correction_ms)},
+                               {"essential_graph_ms", summaryOf(essential_graph_ms)},
+                               {"global_adjustment_ms", summaryOf(global_adjustment_ms)}};
+  nlohmann::json resources = nlohmann::json::array();
+  for (const auto& [name, records] : processes) {
+    const std::vector<double> peak = collect(records, "peak_rss_mib");
+    resources.push_back({{"name", name},
+                         {"cpu_s_median", number(medianOf(collect(records, "cpu_s")))},
+                         {"cpu_load_cores_median", number(medianOf(collect(records, "cpu_load_cores")))},
+                         {"peak_rss_mib_median", number(medianOf(collect(records, "peak_rss_mib")))},
+                         {"peak_rss_mib_max", number(*std::max_element(peak.begin(), peak.end()))}});
+  }
+  aggregate["resources"] = resources;
+  const int median = medianRun(inputs.runs);
+  nlohmann::json map_size = nlohmann::json::array();
+  if (median >= 0)
+    for (const auto& m : jsonAt(inputs.runs[median].timings, {"mapping", "per_keyframe"}))
+      map_size.push_back(
+          {{"stamp", m["stamp"]}, {"keyframes", m["map_keyframes"]}, {"landmarks", m["map_landmarks"]}});
+  aggregate["map_size_over_time"] = map_size;
+  report["aggregate"] = aggregate;
+
+  // The baselines run the same frames once: they are deterministic, single-threaded and unpaced.
+  const nlohmann::json& modslam_final = aggregate["accuracy"]["final"];
+  const nlohmann::json tracking_p50 = aggregate["latency_ms"].contains("tracking")
+                                          ? aggregate["latency_ms"]["tracking"]["p50_ms"]
+                                          : nlohmann::json();
+  nlohmann::json baselines = nlohmann::json::array();
+  for (const auto& b : inputs.baselines) {
+    nlohmann::json j = {{"name", odometryBaselineName(b.run.kind)},
+                        {"frames", b.run.frames},
+                        {"failures", b.run.failures},
+                        {"cpu_s", b.run.cpu_seconds},
+                        {"frame_ms", summaryOf(b.run.frame_ms)}};
+    if (b.accuracy) j["accuracy"] = toJson(*b.accuracy);
+    if (!b.note.empty()) j["accuracy_note"] = b.note;
+    if (modslam_final.is_object() && b.accuracy) {
+      j["ratio"]["ate_rmse"] = number(ratio(modslam_final["ate_rmse_m"], j["accuracy"]["ate_rmse_m"]));
+      j["ratio"]["rpe_trans_rmse"] =
+          number(ratio(modslam_final["rpe_trans_rmse_m"], j["accuracy"]["rpe_trans_rmse_m"]));
+    }
+    j["ratio"]["time_per_frame_p50"] = number(ratio(tracking_p50, j["frame_ms"]["p50_ms"]));
+    baselines.push_back(j);
+  }
+  report["baselines"] = baselines;
+  if (!inputs.baseline_note.empty()) report["baseline_note"] = inputs.baseline_note;
+  report["references"] = inputs.references;
+  report["plots"] = inputs.plots;
+  return report;
+}
+
+}  // namespace modslam

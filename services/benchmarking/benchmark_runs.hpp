@@ -1,0 +1,49 @@
+// Runs the pipeline for modslam_bench, once per call, each run in fresh processes so that its CPU time and
+// peak memory are its own: in-process (modslam_run, all thread groups in one process), or as the three DDS
+// processes a deployment runs (modslam_play -> modslamd -> modslam_record, on a private domain). Either way
+// the run's folder ends up with modslam_run's outputs (trajectory.txt, final_trajectory.txt, keyframes.txt,
+// timings.json), which the report reads.
+#pragma once
+
+#include <cstddef>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "services/benchmarking/child_process.hpp"
+
+namespace modslam {
+
+enum class BenchmarkMode { inprocess, dds };
+const char* benchmarkModeName(BenchmarkMode mode);
+
+struct BenchmarkSettings {
+  std::filesystem::path dataset, config, out;
+  std::filesystem::path binaries;  // folder holding modslam_run, modslamd, modslam_play, modslam_record
+  BenchmarkMode mode = BenchmarkMode::inprocess;
+  int runs = 3;
+  // Frames at the recorded rate, as a live camera delivers them (a slow stage then drops frames), or, in
+  // process only, as fast as tracking takes them (nothing dropped; fps is then the throughput).
+  bool paced = true;
+  std::size_t max_frames = 0;  // 0 = all
+};
+
+struct ProcessRecord {
+  std::string name;
+  ProcessUsage usage;
+};
+
+struct RunRecord {
+  int index = 0;
+  std::filesystem::path directory;  // modslam_run's outputs (in dds mode written by modslamd --report-out)
+  std::vector<ProcessRecord> processes;
+  // dds mode: what the subscriber received (modslam_record): its trajectory and per-pose latency CSV.
+  std::filesystem::path received_trajectory, received_latency_csv;
+  bool succeeded = false;
+  std::string failure;  // why not, with the log file to read
+};
+
+// Run `index` (0-based) into settings.out/runs/<index>. Never throws for a failed run: the record says why.
+RunRecord runPipelineOnce(const BenchmarkSettings& settings, int index, std::size_t frames_in_dataset);
+
+}  // namespace modslam

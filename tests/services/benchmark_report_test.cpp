@@ -1,0 +1,169 @@
+// modslam_bench's aggregation and rendering (issue 7): median over runs, pooled latency, baseline ratios,
+// reference values, and report.md showing exactly the figures of report.json.
+#include "services/benchmarking/benchmark_report.hpp"
+
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "services/benchmarking/benchmark_markdown.hpp"
+
+namespace modslam {
+namespace {
+
+// A one-frame dataset is enough: the report reads only its description and ground truth.
+class DescribedDataset : public Dataset {
+ public:
+  explicit DescribedDataset(Trajectory ground_truth) : ground_truth_(std::move(ground_truth)) {}
+  std::string kind() const override { return "tum"; }
+  const std::filesystem::path& root() const override { return root_; }
+  const CameraCalibration& calibration() const override { return calibration_; }
+  std::size_t size() const override { return ground_truth_.size(); }
+  double stamp(std::size_t i) const override { return ground_truth_[i].stamp; }
+  SensorFrame load(std::size_t) const override { throw DatasetError("not needed"); }
+  const Trajectory& groundTruth() const override { return ground_truth_; }
+
+ private:
+  std::filesystem::path root_ = "/tmp/described";
+  CameraCalibration calibration_ = RgbdCamera{};
+  Trajectory ground_truth_;
+};
+
+Trajectory straightLine(int poses) {
+  Trajectory t;
+  for (int i = 0; i < poses; ++i)
+    t.push_back({0.1 * i, SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.05 * i, 0, 0))});
+  return t;
+}
+
+// The line with every pose moved sideways by +-error_m in turn: an ATE that alignment cannot remove.
+Trajectory zigzag(const Trajectory& line, double error_m) {
+  Trajectory t = line;
+  for (std::size_t i = 0; i < t.size(); ++i)
+    t[i].T_world_camera =
+        SE3(Eigen::Quaterniond::Identity(),
+            t[i].T_world_camera.translation() + Eigen::Vector3d(0, i % 2 ? error_m : -error_m, 0));
+  return t;
+}
+
+RunFigures run(int index, const Trajectory& ground_truth, double error_m, std::vector<double> tracking_ms) {
+  RunFigures r;
+  r.index = index;
+  r.succeeded = true;
+  r.final_accuracy = evaluateTrajectory(ground_truth, zigzag(ground_truth, error_m), EvaluationOptions{});
+  r.online_accuracy = r.final_accuracy;
+  r.stage_ms["tracking"] = std::move(tracking_ms);
+  r.frames_expected = ground_truth.size();
+  r.frames_processed = ground_truth.size() - index;  // run i drops i frames
+  r.fps = 30;
+  r.timings = {
+      {"mapping", {{"per_keyframe", nlohmann::json::array()}, {"counts", {{"keyframes", 0}}}}},
+      {"loop_closing", {{"per_keyframe", nlohmann::json::array()}, {"loops", nlohmann::json::array()}}}};
+  ProcessUsage usage;
+  usage.exit_code = 0;
+  usage.wall_seconds = 10;
+  usage.user_cpu_seconds = 4 + index;
+  usage.peak_rss_mib = 100 + 10 * index;
+  r.processes.push_back({"modslam_run", usage});
+  return r;
+}
+
+class BenchmarkReportTest : public ::testing::Test {
+ protected:
+  BenchmarkReportTest() : dataset(straightLine(40)) {
+    inputs.settings.dataset = "/tmp/described";
+    inputs.settings.config = "config.yaml";
+    inputs.settings.runs = 3;
+    inputs.dataset = &dataset;
+    // ATE 1, 3 and 2 cm: the median run is the third.
+    inputs.runs.push_back(run(0, dataset.groundTruth(), 0.01, {10, 11}));
+    inputs.runs.push_back(run(1, dataset.groundTruth(), 0.03, {12}));
+    inputs.runs.push_back(run(2, dataset.groundTruth(), 0.02, {13, 14, 15}));
+    BaselineFigures baseline;
+    baseline.run.kind = OdometryBaselineKind::kRgbd;
+    baseline.run.frame_ms = {40, 40, 40};
+    baseline.accuracy = evaluateTrajectory(dataset.groundTruth(), zigzag(dataset.groundTruth(), 0.08), {});
+    inputs.baselines.push_back(baseline);
+  }
+  DescribedDataset dataset;
+  BenchmarkInputs inputs;
+};
+
+TEST_F(BenchmarkReportTest, AccuracyIsTheMedianOverRunsAndTheRatioUsesIt) {
+  EXPECT_EQ(medianRun(inputs.runs), 2);
+  const nlohmann::json report = benchmarkReport(inputs);
+  const double median = inputs.runs[2].final_accuracy->ate_m.rmse;
+  EXPECT_NEAR(median, 0.02, 0.002);
+  EXPECT_DOUBLE_EQ(report["aggregate"]["accuracy"]["final"]["ate_rmse_m"].get<double>(), median);
+  EXPECT_EQ(report["aggregate"]["accuracy"]["final"]["ate_rmse_m_per_run"].size(), 3u);
+  const double baseline = inputs.baselines[0].accuracy->ate_m.rmse;
+  EXPECT_DOUBLE_EQ(report["baselines"][0]["ratio"]["ate_rmse"].get<double>(), median / baseline);
+  EXPECT_EQ(report["baselines"][0]["name"], "opencv_rgbd_odometry");
+}
+
+TEST_F(BenchmarkReportTest, LatencyIsPooledOverEveryFrameOfEveryRun) {
+  const nlohmann::json report = benchmarkReport(inputs);
+  const auto& tracking = report["aggregate"]["latency_ms"]["tracking"];
+  EXPECT_EQ(tracking["count"].get<int>(), 6);
+  EXPECT_DOUBLE_EQ(tracking["max_ms"].get<double>(), 15);
+  EXPECT_DOUBLE_EQ(tracking["p50_ms"].get<double>(), 12.5);
+  // Tracking p50 12.5 ms against the baseline's 40 ms per frame.
+  EXPECT_DOUBLE_EQ(report["baselines"][0]["ratio"]["time_per_frame_p50"].get<double>(), 12.5 / 40);
+  EXPECT_DOUBLE_EQ(report["aggregate"]["frames"]["dropped_median"].get<double>(), 1);
+  EXPECT_DOUBLE_EQ(report["aggregate"]["frames"]["dropped_max"].get<double>(), 2);
+  const auto& process = report["aggregate"]["resources"][0];
+  EXPECT_EQ(process["name"], "modslam_run");
+  EXPECT_DOUBLE_EQ(process["cpu_s_median"].get<double>(), 5);
+  EXPECT_DOUBLE_EQ(process["peak_rss_mib_max"].get<double>(), 120);
+}
+
+TEST_F(BenchmarkReportTest, MarkdownShowsTheReportsOwnFigures) {
+  const nlohmann::json report = benchmarkReport(inputs);
+  const std::string md = benchmarkMarkdown(report);
+  char expected[128];
+  std::snprintf(expected, sizeof expected, "| ATE RMSE (cm) | **%.2f** |",
+                100 * report["aggregate"]["accuracy"]["final"]["ate_rmse_m"].get<double>());
+  EXPECT_NE(md.find(expected), std::string::npos) << md;
+  std::snprintf(expected, sizeof expected, "| ×%.2f |",
+                report["baselines"][0]["ratio"]["ate_rmse"].get<double>());
+  EXPECT_NE(md.find(expected), std::string::npos);
+  EXPECT_NE(md.find("opencv_rgbd_odometry | ratio |"), std::string::npos);
+  EXPECT_NE(md.find("| tracking | tracking thread"), std::string::npos);
+  EXPECT_EQ(md.find("published:"), std::string::npos);  // no reference values were given
+  const std::string summary = benchmarkSummary(report);
+  EXPECT_NE(summary.find("ATE RMSE (cm)"), std::string::npos);
+}
+
+TEST_F(BenchmarkReportTest, ReferenceValuesAreMatchedByFolderNameAndShownInTheirOwnColumn) {
+  const auto file = std::filesystem::temp_directory_path() / "modslam_reference_values_test.yaml";
+  std::ofstream(file) << "references:\n"
+                         "  - {dataset: described, system: Other SLAM, source: a paper, ate_rmse_cm: 4.2}\n"
+                         "  - {dataset: elsewhere, system: Unrelated, source: b, ate_rmse_cm: 9}\n";
+  inputs.references = referenceValuesFor(file, "/tmp/described");
+  ASSERT_EQ(inputs.references.size(), 1u);
+  const std::string md = benchmarkMarkdown(benchmarkReport(inputs));
+  EXPECT_NE(md.find("published: Other SLAM"), std::string::npos);
+  EXPECT_NE(md.find("| 4.2 |"), std::string::npos);
+  EXPECT_NE(md.find("*published: Other SLAM*: a paper"), std::string::npos);
+  EXPECT_EQ(md.find("Unrelated"), std::string::npos);
+
+  std::ofstream(file) << "references: 3\n";
+  EXPECT_THROW(referenceValuesFor(file, "/tmp/described"), std::runtime_error);
+  std::ofstream(file) << "references:\n  - {dataset: described, system: No source given}\n";
+  EXPECT_THROW(referenceValuesFor(file, "/tmp/described"), std::runtime_error);
+  std::filesystem::remove(file);
+}
+
+TEST_F(BenchmarkReportTest, AFailedRunIsReportedAndLeftOutOfTheFigures) {
+  RunFigures failed;
+  failed.index = 3;
+  failed.failure = "modslam_run exited with status 1";
+  inputs.runs.push_back(failed);
+  const nlohmann::json report = benchmarkReport(inputs);
+  EXPECT_EQ(report["runs_succeeded"].get<int>(), 3);
+  EXPECT_EQ(report["aggregate"]["latency_ms"]["tracking"]["count"].get<int>(), 6);
+  EXPECT_NE(benchmarkMarkdown(report).find("failed: modslam_run exited with status 1"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace modslam

@@ -1,0 +1,113 @@
+// modslam_bench end to end (issue 7), as a user runs it: on short synthetic sequences, in process and over
+// the three DDS processes. The report must hold the figures of those runs, the baseline beside them, and
+// plots that decode as images.
+#include <cstdlib>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "tests/support/synthetic_sequences.hpp"
+
+namespace modslam {
+namespace {
+
+const std::filesystem::path kWork = std::filesystem::path(MODSLAM_BINARY_DIR) / "benchmark_tool_test";
+
+nlohmann::json runBench(const std::filesystem::path& sequence, const std::string& name,
+                        const std::string& options) {
+  const auto out = kWork / name;
+  std::filesystem::remove_all(out);
+  const std::string command = (std::filesystem::path(MODSLAM_BINARY_DIR) / "bin/modslam_bench").string() +
+                              " --dataset " + sequence.string() + " --out " + out.string() + " " + options +
+                              " > " + (kWork / (name + ".log")).string() + " 2>&1";
+  std::filesystem::create_directories(kWork);
+  EXPECT_EQ(std::system(command.c_str()), 0) << command << " (see " << (kWork / (name + ".log")) << ")";
+  nlohmann::json report;
+  std::ifstream(out / "report.json") >> report;
+  return report;
+}
+
+void expectPlots(const std::filesystem::path& out, const nlohmann::json& report) {
+  for (const char* plot : {"trajectory_top.png", "trajectory_error.png", "latency_histogram.png",
+                           "stage_timings.png", "map_size.png"}) {
+    EXPECT_NE(std::find(report["plots"].begin(), report["plots"].end(), plot), report["plots"].end()) << plot;
+    const cv::Mat image = cv::imread((out / plot).string());
+    EXPECT_FALSE(image.empty()) << plot;
+    EXPECT_EQ(image.cols, 1000) << plot;
+  }
+}
+
+TEST(BenchmarkTool, InProcessRunsAreAggregatedBesideTheOpenCvBaseline) {
+  const auto sequence = testing::cachedSyntheticSequence("loop", 600, false, 1.0, 90);
+  const nlohmann::json report = runBench(sequence, "inprocess", "--runs 2 --baselines rgbd");
+  ASSERT_EQ(report["runs_succeeded"].get<int>(), 2);
+  const auto& final = report["aggregate"]["accuracy"]["final"];
+  EXPECT_LT(final["ate_rmse_m"].get<double>(), 0.01);
+  EXPECT_EQ(final["matched_poses"].get<double>(), 90);
+  // Every frame of both runs is in the pooled latency, stage by stage.
+  for (const char* stage : {"features", "matching", "pose_optimisation", "local_map", "keyframe_decision",
+                            "tracking", "end_to_end"})
+    EXPECT_GE(report["aggregate"]["latency_ms"][stage]["count"].get<int>(), 2 * 89) << stage;
+  EXPECT_EQ(report["aggregate"]["frames"]["expected"].get<int>(), 90);
+  EXPECT_GT(report["aggregate"]["frames"]["fps_median"].get<double>(), 20);
+  EXPECT_GT(report["aggregate"]["mapping"]["keyframes_median"].get<double>(), 3);
+  EXPECT_FALSE(report["aggregate"]["map_size_over_time"].empty());
+  const auto& process = report["aggregate"]["resources"][0];
+  EXPECT_EQ(process["name"], "modslam_run");
+  EXPECT_GT(process["peak_rss_mib_median"].get<double>(), 20);
+  EXPECT_GT(process["cpu_s_median"].get<double>(), 0.5);
+
+  ASSERT_EQ(report["baselines"].size(), 1u);
+  const auto& baseline = report["baselines"][0];
+  EXPECT_EQ(baseline["name"], "opencv_rgbd_odometry");
+  EXPECT_EQ(baseline["frames"].get<int>(), 90);
+  const double baseline_ate = baseline["accuracy"]["ate_rmse_m"].get<double>();
+  EXPECT_GT(baseline_ate, 0);
+  EXPECT_LT(baseline_ate, 0.1);
+  EXPECT_DOUBLE_EQ(baseline["ratio"]["ate_rmse"].get<double>(),
+                   final["ate_rmse_m"].get<double>() / baseline_ate);
+
+  std::ifstream md_file(kWork / "inprocess" / "report.md");
+  const std::string md((std::istreambuf_iterator<char>(md_file)), {});
+  char ate[64];
+  std::snprintf(ate, sizeof ate, "| ATE RMSE (cm) | **%.2f** |", 100 * final["ate_rmse_m"].get<double>());
+  EXPECT_NE(md.find(ate), std::string::npos) << md;
+  expectPlots(kWork / "inprocess", report);
+}
+
+TEST(BenchmarkTool, AStereoDatasetIsMeasuredAndSaysItHasNoRgbdBaseline) {
+  const auto sequence = testing::cachedSyntheticSequence("loop", 600, true, 1.0, 60);
+  const nlohmann::json report = runBench(sequence, "stereo", "--runs 1");
+  ASSERT_EQ(report["runs_succeeded"].get<int>(), 1);
+  EXPECT_EQ(report["dataset"]["sensor"], "stereo");
+  EXPECT_LT(report["aggregate"]["accuracy"]["final"]["ate_rmse_m"].get<double>(), 0.02);
+  EXPECT_TRUE(report["baselines"].empty());
+  EXPECT_NE(report["baseline_note"].get<std::string>().find("stereo"), std::string::npos);
+  std::ifstream md_file(kWork / "stereo" / "report.md");
+  const std::string md((std::istreambuf_iterator<char>(md_file)), {});
+  EXPECT_NE(md.find("Baselines: none for this dataset: it is stereo"), std::string::npos);
+}
+
+// Over DDS the pose is timed from the sensor's publish to the subscriber's receipt, and modslamd's report
+// (--report-out) supplies the stage timings and the final trajectory.
+TEST(BenchmarkTool, DdsModeRunsTheThreeProcesses) {
+  const auto sequence = testing::cachedSyntheticSequence("loop", 600, false, 1.0, 90);
+  const nlohmann::json report = runBench(sequence, "dds", "--mode dds --runs 1 --baselines none");
+  ASSERT_EQ(report["runs_succeeded"].get<int>(), 1) << report["runs"].dump();
+  std::vector<std::string> names;
+  for (const auto& p : report["aggregate"]["resources"])
+    names.push_back(p["name"]);
+  EXPECT_EQ(names, (std::vector<std::string>{"modslam_play", "modslam_record", "modslamd"}));
+  // Under a loaded test machine a live daemon may drop a few frames by design (drop-oldest input).
+  EXPECT_GE(report["aggregate"]["latency_ms"]["publish_to_receive"]["count"].get<int>(), 80);
+  EXPECT_GE(report["aggregate"]["latency_ms"]["transport"]["count"].get<int>(), 80);
+  EXPECT_GE(report["aggregate"]["latency_ms"]["features"]["count"].get<int>(), 80);
+  EXPECT_LT(report["aggregate"]["accuracy"]["online"]["ate_rmse_m"].get<double>(), 0.02);
+  EXPECT_LT(report["aggregate"]["accuracy"]["final"]["ate_rmse_m"].get<double>(), 0.02);
+  EXPECT_EQ(report["baseline_note"], "none (--baselines none).");
+}
+
+}  // namespace
+}  // namespace modslam
