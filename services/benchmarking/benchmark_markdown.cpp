@@ -19,8 +19,12 @@ std::string show(const json& value, double scale = 1.0, int digits = 2) {
   return text;
 }
 
+// Two significant digits, so that a ratio far below 1 (x0.0029) still reads as a number.
 std::string ratioText(const json& r) {
-  return r.is_number() ? "×" + show(r, 1.0, 2) : "-";
+  if (!r.is_number()) return "-";
+  char text[32];
+  std::snprintf(text, sizeof text, "×%.2g", r.get<double>());
+  return text;
 }
 
 void accuracyTable(std::ostringstream& md, const json& report) {

@@ -124,7 +124,7 @@ TEST_F(BenchmarkReportTest, MarkdownShowsTheReportsOwnFigures) {
   std::snprintf(expected, sizeof expected, "| ATE RMSE (cm) | **%.2f** |",
                 100 * report["aggregate"]["accuracy"]["final"]["ate_rmse_m"].get<double>());
   EXPECT_NE(md.find(expected), std::string::npos) << md;
-  std::snprintf(expected, sizeof expected, "| ×%.2f |",
+  std::snprintf(expected, sizeof expected, "| ×%.2g |",
                 report["baselines"][0]["ratio"]["ate_rmse"].get<double>());
   EXPECT_NE(md.find(expected), std::string::npos);
   EXPECT_NE(md.find("opencv_rgbd_odometry | ratio |"), std::string::npos);
