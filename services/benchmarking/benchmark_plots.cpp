@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -11,6 +12,11 @@
 namespace modslam {
 
 namespace {
+
+// For the plots made of two stacked charts.
+void writePng(const std::filesystem::path& path, const cv::Mat& image) {
+  if (!cv::imwrite(path.string(), image)) throw std::runtime_error("cannot write " + path.string());
+}
 
 struct Plane {
   int u = 0, v = 1;  // the two axes of the ground truth with the largest extent
@@ -95,21 +101,32 @@ void trajectoryPlots(const BenchmarkInputs& inputs, const RunFigures& run,
   top.save(directory / "trajectory_top.png");
   files.push_back("trajectory_top.png");
 
-  LineChart error({.title = "Absolute trajectory error over time (after alignment)",
-                   .x_label = "time (s)",
-                   .y_label = "ATE (cm)",
-                   .y_from_zero = true});
-  error.add({"ground truth", {}});  // keeps each method's colour the same as in the top view
-  error.add({method, errorOverTime(errors, start)});
-  for (const auto& baseline : inputs.baselines)
-    if (baseline.accuracy)
-      error.add(
-          {odometryBaselineName(baseline.run.kind), errorOverTime(baseline.accuracy->ate_errors, start)});
-  if (run.online_accuracy)
-    error.add({"modslam (online, as published)", errorOverTime(run.online_accuracy->ate_errors, start)});
-  for (const Loop& loop : loopsOf(run))
-    error.addVerticalMarker(loop.stamp - start, loop.label);
-  error.save(directory / "trajectory_error.png");
+  // Two panels: every method on one scale, then modslam alone, whose centimetres a drifting baseline's
+  // metres would flatten to a line at zero. Empty series keep each method's colour the same as in the top
+  // view.
+  const auto errorChart = [&](bool with_baselines) {
+    LineChart chart({.title = with_baselines ? "Absolute trajectory error over time (after alignment)"
+                                             : "The same, modslam alone",
+                     .x_label = "time (s)",
+                     .y_label = "ATE (cm)",
+                     .height = 500,
+                     .y_from_zero = true});
+    chart.add({"", {}});
+    chart.add({method, errorOverTime(errors, start)});
+    for (const auto& baseline : inputs.baselines)
+      if (baseline.accuracy)
+        chart.add({with_baselines ? odometryBaselineName(baseline.run.kind) : "",
+                   with_baselines ? errorOverTime(baseline.accuracy->ate_errors, start)
+                                  : std::vector<cv::Point2d>{}});
+    if (run.online_accuracy)
+      chart.add({"modslam (online, as published)", errorOverTime(run.online_accuracy->ate_errors, start)});
+    for (const Loop& loop : loopsOf(run))
+      chart.addVerticalMarker(loop.stamp - start, loop.label);
+    return chart.render();
+  };
+  cv::Mat panels = errorChart(true);
+  if (!inputs.baselines.empty()) cv::vconcat(panels, errorChart(false), panels);
+  writePng(directory / "trajectory_error.png", panels);
   files.push_back("trajectory_error.png");
 }
 
@@ -194,8 +211,7 @@ void mapSize(const RunFigures& run, const std::filesystem::path& directory, std:
   }
   cv::Mat both;
   cv::vconcat(top.render(), bottom.render(), both);
-  const auto path = directory / "map_size.png";
-  if (!cv::imwrite(path.string(), both)) throw std::runtime_error("cannot write " + path.string());
+  writePng(directory / "map_size.png", both);
   files.push_back("map_size.png");
 }
 

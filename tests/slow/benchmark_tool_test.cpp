@@ -41,7 +41,9 @@ void expectPlots(const std::filesystem::path& out, const nlohmann::json& report)
 
 TEST(BenchmarkTool, InProcessRunsAreAggregatedBesideTheOpenCvBaseline) {
   const auto sequence = testing::cachedSyntheticSequence("loop", 600, false, 1.0, 90);
-  const nlohmann::json report = runBench(sequence, "inprocess", "--runs 2 --baselines rgbd");
+  // Unpaced: every frame is tracked whatever else loads the machine, so the counts below are exact (paced,
+  // a live input queue may drop a frame by design).
+  const nlohmann::json report = runBench(sequence, "inprocess", "--runs 2 --unpaced --baselines rgbd");
   ASSERT_EQ(report["runs_succeeded"].get<int>(), 2);
   const auto& final = report["aggregate"]["accuracy"]["final"];
   EXPECT_LT(final["ate_rmse_m"].get<double>(), 0.01);
@@ -51,7 +53,8 @@ TEST(BenchmarkTool, InProcessRunsAreAggregatedBesideTheOpenCvBaseline) {
                             "tracking", "end_to_end"})
     EXPECT_GE(report["aggregate"]["latency_ms"][stage]["count"].get<int>(), 2 * 89) << stage;
   EXPECT_EQ(report["aggregate"]["frames"]["expected"].get<int>(), 90);
-  EXPECT_GT(report["aggregate"]["frames"]["fps_median"].get<double>(), 20);
+  EXPECT_EQ(report["aggregate"]["frames"]["dropped_max"].get<double>(), 0);
+  EXPECT_GT(report["aggregate"]["frames"]["fps_median"].get<double>(), 5);
   EXPECT_GT(report["aggregate"]["mapping"]["keyframes_median"].get<double>(), 3);
   EXPECT_FALSE(report["aggregate"]["map_size_over_time"].empty());
   const auto& process = report["aggregate"]["resources"][0];
