@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "services/reporting/chart.hpp"
+#include "services/reporting/latency_statistics.hpp"
 
 namespace modslam {
 
@@ -66,6 +67,7 @@ std::vector<Loop> loopsOf(const RunFigures& run) {
   return loops;
 }
 
+// Nearest-rank percentile, for the histogram's clip (p99.9, which LatencySummary does not carry).
 double percentile(std::vector<double> samples, double fraction) {
   if (samples.empty()) return 0;
   std::sort(samples.begin(), samples.end());
@@ -154,8 +156,10 @@ void latencyHistogram(const BenchmarkInputs& inputs, const std::filesystem::path
     if (!pooled[stage].empty()) histogram.add(stage, pooled[stage]);
   for (const auto& baseline : inputs.baselines)
     histogram.add(odometryBaselineName(baseline.run.kind) + " (per frame)", baseline.run.frame_ms);
-  histogram.addVerticalMarker(percentile(pooled[total], 0.5), total + " p50");
-  histogram.addVerticalMarker(percentile(pooled[total], 0.99), total + " p99");
+  // The report's own percentiles, so the markers sit where report.md says.
+  const LatencySummary summary = summarizeLatency(pooled[total]);
+  histogram.addVerticalMarker(summary.p50, total + " p50");
+  histogram.addVerticalMarker(summary.p99, total + " p99");
   histogram.save(directory / "latency_histogram.png");
   files.push_back("latency_histogram.png");
 }

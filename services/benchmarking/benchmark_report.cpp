@@ -16,11 +16,9 @@ namespace modslam {
 
 namespace {
 
+// The interpolated p50 of latency_statistics (the mean of the middle two for an even count); NaN for none.
 double medianOf(std::vector<double> values) {
-  if (values.empty()) return std::nan("");
-  std::sort(values.begin(), values.end());
-  const std::size_t n = values.size();
-  return n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+  return values.empty() ? std::nan("") : summarizeLatency(std::move(values)).p50;
 }
 
 nlohmann::json number(double value) {
