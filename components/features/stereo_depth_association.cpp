@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <numeric>
 #include <optional>
 #include <stdexcept>
@@ -52,6 +53,8 @@ void validate(const StereoDepthAssociation::Options& o, const ConfigKeyPath& key
     fail("search_radius", "an integer in [1, " + std::to_string(kMaxSearchRadius) + "] (pixels)");
   if (!(o.min_patch_correlation >= -1 && o.min_patch_correlation <= 1))
     fail("min_patch_correlation", "a number in [-1, 1]");
+  if (!(o.min_search_correlation >= -1 && o.min_search_correlation <= 1))
+    fail("min_search_correlation", "a number in [-1, 1]");
 }
 
 StereoDepthAssociation::Options readOptions(Parameters& p) {
@@ -62,6 +65,8 @@ StereoDepthAssociation::Options readOptions(Parameters& p) {
   o.patch_radius = p.get<int>("patch_radius", o.patch_radius);
   o.search_radius = p.get<int>("search_radius", o.search_radius);
   o.min_patch_correlation = p.get<double>("min_patch_correlation", o.min_patch_correlation);
+  o.row_search = p.get<bool>("row_search", o.row_search);
+  o.min_search_correlation = p.get<double>("min_search_correlation", o.min_search_correlation);
   validate(o, [&](const std::string& key) { return p.keyPath(key); });
   return o;
 }
@@ -204,11 +209,10 @@ struct Refined {
 // pull vanishes, and the first pass's bias with it.
 class PatchCorrelator {
  public:
-  PatchCorrelator(int patch_radius, int search_radius, float min_correlation)
+  PatchCorrelator(int patch_radius, int search_radius)
       : radius_(patch_radius),
         search_(search_radius),
         side_(2 * patch_radius + 1),
-        min_correlation_(min_correlation),
         left_(side_ * side_),
         strip_(side_ * (2 * (patch_radius + search_radius) + 1)),
         column_sums_(2 * (patch_radius + search_radius) + 1),
@@ -216,18 +220,14 @@ class PatchCorrelator {
         right_means_(2 * search_radius + 1) {}
 
   std::optional<Refined> refine(const cv::Mat& left, const cv::Mat& right, float u_left, float v,
-                                float u_right, float step) {
-    const float half_patch = static_cast<float>(radius_) * step;
-    if (v - half_patch < 0 || v + half_patch > static_cast<float>(left.rows - 1)) return std::nullopt;
-    if (u_left - half_patch < 0 || u_left + half_patch > static_cast<float>(left.cols - 1))
-      return std::nullopt;
-    sampleLeft(left, u_left, v, step);
+                                float u_right, float step, float min_correlation) {
+    if (!sampleLeft(left, u_left, v, step)) return std::nullopt;
 
     if (!correlate(right, u_right, v, step, search_)) return std::nullopt;
     const int best = static_cast<int>(std::min_element(costs_.begin(), costs_.end()) - costs_.begin());
     // A minimum on the window's edge may continue outside it: the descriptor match was not close enough.
     if (best == 0 || best == 2 * search_) return std::nullopt;
-    if (correlation(best) < min_correlation_) return std::nullopt;
+    if (correlation(best) < min_correlation) return std::nullopt;
     const auto first = parabolaVertex(costs_[best - 1], costs_[best], costs_[best + 1]);
     if (!first) return std::nullopt;
     const float u_first = u_right + (static_cast<float>(best - search_) + *first) * step;
@@ -241,9 +241,69 @@ class PatchCorrelator {
     return Refined{second ? u_first + *second * step : u_first, costs_[1]};
   }
 
- private:
-  void sampleLeft(const cv::Mat& left, float u, float v, float step) {
+  // Row search without a right keypoint: the right-image u in [u_min, u_max] (whole steps of `step` from
+  // u_max down) whose patch correlates best with the left feature's, when that correlation reaches
+  // `min_correlation` and stands out: every position outside the peak's own lobe (two steps either side)
+  // must be at least twice as dissimilar, 1 - zncc, as the peak. Repeated texture and flat regions have
+  // several near-equal peaks and are refused; a corner has one. The result seeds refine().
+  std::optional<float> search(const cv::Mat& left, const cv::Mat& right, float u_left, float v, float u_min,
+                              float u_max, float step, float min_correlation) {
+    if (!sampleLeft(left, u_left, v, step)) return std::nullopt;
     const float half_patch = static_cast<float>(radius_) * step;
+    u_min = std::max(u_min, half_patch);
+    u_max = std::min(u_max, static_cast<float>(right.cols - 1) - half_patch);
+    if (!(u_max >= u_min) || !(left_energy_ > 0)) return std::nullopt;
+    const int positions = static_cast<int>((u_max - u_min) / step) + 1;
+    const int width = side_ + positions - 1;
+    search_strip_.resize(static_cast<std::size_t>(side_) * width);
+    // Sampled from the left end, so position m is centred at u_first + m * step.
+    const float u_first = u_max - static_cast<float>(positions - 1) * step;
+    sampler_.sample(right, u_first - half_patch, v - half_patch, step, width, side_, search_strip_.data());
+    search_sums_.assign(width, 0.0f);
+    search_squares_.assign(width, 0.0f);
+    for (int j = 0; j < side_; ++j)
+      for (int k = 0; k < width; ++k) {
+        const float value = search_strip_[j * width + k];
+        search_sums_[k] += value;
+        search_squares_[k] += value * value;
+      }
+    const double samples = static_cast<double>(left_.size());
+    zncc_.resize(positions);
+    // Sliding sums in double: the energy is a difference of two large sums.
+    double window_sum = std::accumulate(search_sums_.begin(), search_sums_.begin() + side_, 0.0);
+    double window_squares = std::accumulate(search_squares_.begin(), search_squares_.begin() + side_, 0.0);
+    for (int m = 0; m < positions; ++m) {
+      if (m > 0) {
+        window_sum += search_sums_[m + side_ - 1] - search_sums_[m - 1];
+        window_squares += search_squares_[m + side_ - 1] - search_squares_[m - 1];
+      }
+      // The left patch has zero mean, so its product with the raw window is the covariance term.
+      float products[kMaxPatchSide] = {};
+      for (int j = 0; j < side_; ++j) {
+        const float* l = &left_[j * side_];
+        const float* r = &search_strip_[j * width + m];
+        for (int k = 0; k < side_; ++k)
+          products[k] += l[k] * r[k];
+      }
+      const double energy = window_squares - window_sum * window_sum / samples;
+      zncc_[m] =
+          energy > 0 ? static_cast<float>(columnTotal(products) / std::sqrt(left_energy_ * energy)) : -1.0f;
+    }
+    const int best = static_cast<int>(std::max_element(zncc_.begin(), zncc_.end()) - zncc_.begin());
+    if (zncc_[best] < min_correlation) return std::nullopt;
+    float rival = -1.0f;
+    for (int m = 0; m < positions; ++m)
+      if (std::abs(m - best) > 2) rival = std::max(rival, zncc_[m]);
+    if (1.0f - rival < 2.0f * (1.0f - zncc_[best])) return std::nullopt;
+    return u_first + static_cast<float>(best) * step;
+  }
+
+ private:
+  // False when the patch would leave the image.
+  bool sampleLeft(const cv::Mat& left, float u, float v, float step) {
+    const float half_patch = static_cast<float>(radius_) * step;
+    if (v - half_patch < 0 || v + half_patch > static_cast<float>(left.rows - 1)) return false;
+    if (u - half_patch < 0 || u + half_patch > static_cast<float>(left.cols - 1)) return false;
     sampler_.sample(left, u - half_patch, v - half_patch, step, side_, side_, left_.data());
     float sums[kMaxPatchSide] = {};
     for (int j = 0; j < side_; ++j)
@@ -258,6 +318,7 @@ class PatchCorrelator {
         energies[k] += value * value;
       }
     left_energy_ = columnTotal(energies);
+    return true;
   }
 
   // Fills costs_[m] and right_means_[m], m = 0 .. 2 * search, for the right window centred at u_centre +
@@ -332,12 +393,92 @@ class PatchCorrelator {
   }
 
   int radius_, search_, side_;
-  float min_correlation_;
   GridSampler sampler_;
   std::vector<float> left_, strip_, column_sums_, costs_, right_means_;
+  std::vector<float> search_strip_, search_sums_, search_squares_, zncc_;
   float left_energy_ = 0;
   int width_ = 0;  // columns of the strip sampled by the last correlate()
 };
+
+// The disparities of the first pass's matches on a coarse grid, as bounds for the row search: a feature's
+// search interval is what the matches in its own and the eight neighbouring cells span, widened by a
+// quarter of the depth either way (a surface between two matched ones, a slanted one) and a pixel.
+class DisparitySupport {
+ public:
+  DisparitySupport(const FeatureSet& features, int width, int height)
+      : columns_((width + kCell - 1) / kCell),
+        rows_((height + kCell - 1) / kCell),
+        low_(static_cast<std::size_t>(columns_) * rows_, std::numeric_limits<float>::max()),
+        high_(low_.size(), -1.0f) {
+    for (std::size_t i = 0; i < features.size(); ++i) {
+      if (!(features.depth[i] > 0)) continue;
+      const Keypoint& kp = features.keypoints[i];
+      const auto cell = cellOf(kp.undistorted.x(), kp.undistorted.y());
+      if (!cell) continue;
+      const float disparity = kp.undistorted.x() - features.right_u[i];
+      low_[*cell] = std::min(low_[*cell], disparity);
+      high_[*cell] = std::max(high_[*cell], disparity);
+    }
+  }
+
+  std::optional<std::pair<float, float>> around(float u, float v) const {
+    const int column = static_cast<int>(u) / kCell, row = static_cast<int>(v) / kCell;
+    float low = std::numeric_limits<float>::max(), high = -1.0f;
+    for (int r = std::max(0, row - 1); r <= std::min(rows_ - 1, row + 1); ++r)
+      for (int c = std::max(0, column - 1); c <= std::min(columns_ - 1, column + 1); ++c) {
+        low = std::min(low, low_[r * columns_ + c]);
+        high = std::max(high, high_[r * columns_ + c]);
+      }
+    if (high < 0) return std::nullopt;
+    return std::pair{0.75f * low - 1.0f, 1.33f * high + 1.0f};
+  }
+
+ private:
+  static constexpr int kCell = 32;  // level-0 pixels: a few matched features per cell on typical images
+
+  std::optional<std::size_t> cellOf(float u, float v) const {
+    if (u < 0 || v < 0) return std::nullopt;
+    const int column = static_cast<int>(u) / kCell, row = static_cast<int>(v) / kCell;
+    if (column >= columns_ || row >= rows_) return std::nullopt;
+    return static_cast<std::size_t>(row) * columns_ + column;
+  }
+
+  int columns_, rows_;
+  std::vector<float> low_, high_;
+};
+
+// The second pass, for left features whose corner the right image's detector did not report (on outdoor
+// images about half of them): each is searched for along its row, by patch correlation alone, within the
+// disparities its matched neighbours span. The neighbours bound the search, which keeps it short and
+// makes a false peak unlikely; a feature with no matched neighbour is left without depth.
+void searchRows(const StereoDepthInput& input, const StereoDepthAssociation::Options& options,
+                FeatureSet& result, float max_cost, PatchCorrelator& correlator) {
+  const PinholeCamera& camera = input.camera->camera;
+  const float bf = static_cast<float>(input.camera->bf());
+  const float min_disparity = bf / static_cast<float>(options.max_depth);
+  const float max_disparity = bf / static_cast<float>(options.min_depth);
+  const DisparitySupport support(result, camera.width(), camera.height());
+  for (std::size_t i = 0; i < result.size(); ++i) {
+    if (result.depth[i] > 0) continue;
+    const Keypoint& kp = result.keypoints[i];
+    const float u = kp.undistorted.x(), v = kp.undistorted.y();
+    const auto range = support.around(u, v);
+    if (!range) continue;
+    const float low = std::max(min_disparity, range->first), high = std::min(max_disparity, range->second);
+    if (!(high >= low)) continue;
+    const float step = result.pyramid.scale[kp.octave];
+    const auto seed = correlator.search(input.left_grey, input.right_grey, u, v, u - high, u - low, step,
+                                        static_cast<float>(options.min_search_correlation));
+    if (!seed) continue;
+    const auto refined = correlator.refine(input.left_grey, input.right_grey, u, v, *seed, step,
+                                           static_cast<float>(options.min_search_correlation));
+    if (!refined || refined->cost > max_cost) continue;
+    const float disparity = u - refined->right_u;
+    if (disparity < min_disparity || disparity > max_disparity) continue;
+    result.depth[i] = bf / disparity;
+    result.right_u[i] = refined->right_u;
+  }
+}
 
 }  // namespace
 
@@ -369,8 +510,7 @@ FeatureSet StereoDepthAssociation::extract(const StereoDepthInput& input) {
   const float min_disparity = bf / static_cast<float>(options_.max_depth);
   const float max_disparity = bf / static_cast<float>(options_.min_depth);
   const RowIndex index(right, camera.height());
-  PatchCorrelator correlator(options_.patch_radius, options_.search_radius,
-                             static_cast<float>(options_.min_patch_correlation));
+  PatchCorrelator correlator(options_.patch_radius, options_.search_radius);
 
   std::vector<std::size_t> matched;
   std::vector<float> costs;
@@ -397,9 +537,9 @@ FeatureSet StereoDepthAssociation::extract(const StereoDepthInput& input) {
     }
     if (best_right < 0) continue;
 
-    const auto refined =
-        correlator.refine(input.left_grey, input.right_grey, u, v,
-                          right.keypoints[best_right].undistorted.x(), left.pyramid.scale[kp.octave]);
+    const auto refined = correlator.refine(
+        input.left_grey, input.right_grey, u, v, right.keypoints[best_right].undistorted.x(),
+        left.pyramid.scale[kp.octave], static_cast<float>(options_.min_patch_correlation));
     if (!refined) continue;
     const float disparity = u - refined->right_u;
     if (disparity < min_disparity || disparity > max_disparity) continue;
@@ -416,6 +556,7 @@ FeatureSet StereoDepthAssociation::extract(const StereoDepthInput& input) {
   const float threshold = kOutlierCostFactor * *middle;
   for (std::size_t m = 0; m < matched.size(); ++m)
     if (costs[m] > threshold) result.depth[matched[m]] = result.right_u[matched[m]] = -1.0f;
+  if (options_.row_search) searchRows(input, options_, result, threshold, correlator);
   return result;
 }
 

@@ -46,6 +46,11 @@ class StereoDepthAssociation : public FComponent<StereoDepthInput> {
     // On EuRoC V1_01 this keeps all but one of the matches the other checks accept, while it cuts the
     // associations between two unrelated synthetic images from 15% to 2% of the features.
     double min_patch_correlation = 0.8;
+    // Left features whose corner the right detector missed (about half of them on outdoor images) are
+    // searched for along their row by patch correlation, within the disparities of matched neighbours.
+    bool row_search = true;
+    // Without a descriptor match to vouch for it, a row-search peak must correlate this well.
+    double min_search_correlation = 0.8;
   };
 
   // Both throw ConfigError naming the offending key.

@@ -1,11 +1,15 @@
 // Role X (landmark positions): creates landmarks for a new keyframe from its measured depth (RGB-D or
 // stereo). Close points first: every unmatched feature nearer than `close_depth_baselines` x baseline is
-// used, then farther ones in order of depth until at least `min_new` are created, because far stereo/RGB-D
-// depth is too uncertain to trust on its own.
+// used, then farther ones in order of depth until at least `min_new` are created and the keyframe observes
+// landmarks (tracked or new) with at least `min_observed_fraction` of its features. Far depth is too
+// uncertain to trust on its own, so a keyframe that tracks enough takes only close points; one that tracks
+// little (the first keyframe, or after a large motion outdoors, where most points are far) takes far ones
+// too, whose image positions still pin the rotation and which mapping refines from later views.
 // Input: DepthLandmarkInput (features with depth, the keyframe pose, features that already observe a
 // landmark, the baseline).
 // Output: LandmarkEstimates (world position per feature used).
-// Parameters: close_depth_baselines (40), min_new (100), max_new (unlimited = 0).
+// Parameters: close_depth_baselines (40), min_new (100), min_observed_fraction (0.5), max_new (unlimited =
+// 0).
 #pragma once
 
 #include <vector>
@@ -29,6 +33,7 @@ class DepthLandmarkCreator : public XComponent<DepthLandmarkInput, LandmarkEstim
   struct Options {
     double close_depth_baselines = 40;
     int min_new = 100;
+    double min_observed_fraction = 0.5;
     int max_new = 0;
   };
   explicit DepthLandmarkCreator(const Options& options) : options_(options) {}

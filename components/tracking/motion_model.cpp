@@ -17,11 +17,14 @@ SamplePoseEstimate MotionModel::estimate(const MotionPredictionInput& in) {
     out.failure_reason = "gap of " + std::to_string(gap) + " s since the last pose";
     return out;
   }
+  // One pose says nothing about the motion: a zero-velocity guess after a 1 m step (a car at 10 Hz) lets the
+  // projection search match the image centre, where points barely move, and settle on a wrong pose.
+  const double last_step = in.before_previous ? in.previous->stamp - in.before_previous->stamp : 0.0;
+  if (!(last_step > 0)) {
+    out.failure_reason = "no velocity yet (one previous pose)";
+    return out;
+  }
   out.valid = true;
-  out.T_world_camera.pose = in.previous->T_world_camera;
-  if (!in.before_previous) return out;
-  const double last_step = in.previous->stamp - in.before_previous->stamp;
-  if (!(last_step > 0)) return out;
   // Motion in the previous camera frame, scaled on the Lie algebra to the current time step.
   const SE3 step = in.before_previous->T_world_camera.inverse() * in.previous->T_world_camera;
   out.T_world_camera.pose = in.previous->T_world_camera * SE3::exp(step.log() * (gap / last_step));

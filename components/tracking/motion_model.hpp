@@ -1,7 +1,7 @@
 // Role X: constant-velocity motion model. Predicts the current camera pose from the two previous estimates,
 // scaling the last inter-frame motion by the ratio of time steps (so dropped frames are bridged).
 // Input: MotionPredictionInput (the two previous poses with stamps, the current stamp).
-// Output: SamplePoseEstimate (invalid without a previous pose; the previous pose itself with only one).
+// Output: SamplePoseEstimate (invalid without two previous poses with increasing stamps: no velocity).
 // Parameters: max_gap_s (1.0): beyond this gap since the last pose there is no prediction.
 #pragma once
 

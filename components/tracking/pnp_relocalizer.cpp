@@ -1,6 +1,7 @@
 #include "components/tracking/pnp_relocalizer.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <limits>
@@ -61,6 +62,9 @@ PnpRelocalizer::Options validated(const PnpRelocalizer::Options& o, const Config
   // EPnP inside RANSAC draws five points.
   if (o.min_pnp_inliers < 5) fail("min_pnp_inliers", "an integer >= 5");
   if (o.min_final_inliers < 3) fail("min_final_inliers", "an integer >= 3");
+  if (!(o.pnp_inlier_ratio >= 0 && o.pnp_inlier_ratio <= 1)) fail("pnp_inlier_ratio", "a number in [0, 1]");
+  if (!(o.final_inlier_ratio >= 0 && o.final_inlier_ratio <= 1))
+    fail("final_inlier_ratio", "a number in [0, 1]");
   return o;
 }
 
@@ -71,6 +75,8 @@ PnpRelocalizer::Options readOptions(Parameters& p) {
   o.max_descriptor_distance = p.get<int>("max_descriptor_distance", o.max_descriptor_distance);
   o.min_pnp_inliers = p.get<int>("min_pnp_inliers", o.min_pnp_inliers);
   o.min_final_inliers = p.get<int>("min_final_inliers", o.min_final_inliers);
+  o.pnp_inlier_ratio = p.get<double>("pnp_inlier_ratio", o.pnp_inlier_ratio);
+  o.final_inlier_ratio = p.get<double>("final_inlier_ratio", o.final_inlier_ratio);
   return validated(o, [&](const std::string& key) { return p.keyPath(key); });
 }
 
@@ -111,6 +117,13 @@ SamplePoseEstimate PnpRelocalizer::estimate(const RelocalizationInput& input) {
                                input.camera.cy(), 0, 0, 1);
   const std::size_t tried =
       std::min(input.candidates.size(), static_cast<std::size_t>(options_.max_candidates));
+  const auto share = [&](double ratio, int floor) {
+    return std::max<std::size_t>(
+        static_cast<std::size_t>(floor),
+        static_cast<std::size_t>(std::ceil(ratio * static_cast<double>(frame.size()))));
+  };
+  const std::size_t needed_pnp = share(options_.pnp_inlier_ratio, options_.min_pnp_inliers);
+  const std::size_t needed_final = share(options_.final_inlier_ratio, options_.min_final_inliers);
   CandidateOutcome best;
   bool have_best = false;
   std::vector<FeatureIndex> all_frame_features(frame.size());
@@ -144,8 +157,7 @@ SamplePoseEstimate PnpRelocalizer::estimate(const RelocalizationInput& input) {
                                 with_landmark, options_.max_descriptor_distance, options_.ratio);
     outcome.matches = matches.size();
     // Neither PnP nor the final test can pass with fewer matches than they need inliers.
-    if (matches.size() <
-        static_cast<std::size_t>(std::max(options_.min_pnp_inliers, options_.min_final_inliers))) {
+    if (matches.size() < std::max(needed_pnp, needed_final)) {
       consider();
       continue;
     }
@@ -166,7 +178,7 @@ SamplePoseEstimate PnpRelocalizer::estimate(const RelocalizationInput& input) {
                                            false, kPnpMaxIterations, kPnpReprojectionErrorPx, kPnpConfidence,
                                            pnp_inliers, cv::SOLVEPNP_EPNP);
     outcome.pnp_inliers = solved ? pnp_inliers.size() : 0;
-    if (outcome.pnp_inliers < static_cast<std::size_t>(options_.min_pnp_inliers)) {
+    if (outcome.pnp_inliers < needed_pnp) {
       consider();
       continue;
     }
@@ -190,10 +202,11 @@ SamplePoseEstimate PnpRelocalizer::estimate(const RelocalizationInput& input) {
       c2.items.push_back({m.query, LandmarkId(), m.descriptor_distance});
       positions.push_back(*candidate.landmark_world[m.train]);
     }
-    SamplePoseEstimate refined = refiner_.estimate(PoseOptimizationInput{
-        &frame, &c2, std::move(positions), input.camera, input.bf, T_camera_world.inverse()});
+    SamplePoseEstimate refined =
+        refiner_.estimate(PoseOptimizationInput{&frame, &c2, std::move(positions), input.camera, input.bf,
+                                                T_camera_world.inverse(), input.max_stereo_depth});
     outcome.refined_inliers = refined.inliers;
-    if (!refined.valid) {
+    if (!refined.valid || refined.inliers < needed_final) {
       consider();
       continue;
     }
@@ -205,8 +218,9 @@ SamplePoseEstimate PnpRelocalizer::estimate(const RelocalizationInput& input) {
     refined.inlier_mask = std::move(per_feature);
     return refined;
   }
-  return failure("no candidate gave a pose (" + std::to_string(tried) + " tried; best " + best.describe() +
-                 ")");
+  return failure("no candidate gave a pose (" + std::to_string(tried) + " tried, " +
+                 std::to_string(needed_pnp) + " PnP and " + std::to_string(needed_final) +
+                 " refined inliers needed; best " + best.describe() + ")");
 }
 
 }  // namespace modslam

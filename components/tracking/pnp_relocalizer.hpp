@@ -5,15 +5,22 @@
 //               the world position of the landmark behind each of their features, the ideal camera, bf.
 //   output:     SamplePoseEstimate: T_world_camera with covariance; `inlier_mask` is indexed by the frame's
 //               features (true: matched to a landmark of the accepted keyframe and consistent with the pose).
-//   parameters: max_candidates (5), ratio (0.75), max_descriptor_distance (50), min_pnp_inliers (30),
-//               min_final_inliers (50).
+//   parameters: max_candidates (5), ratio (0.75), max_descriptor_distance (50), pnp_inlier_ratio (0.02),
+//               final_inlier_ratio (0.03), min_pnp_inliers (15), min_final_inliers (20).
 //
 // Per candidate, until one succeeds: brute-force Hamming matching of the frame's 256-bit descriptors against
 // the candidate's landmark features (Lowe ratio test, absolute bound, one frame feature per landmark), EPnP
 // in RANSAC on the 3-D/2-D pairs, then the robust PoseOptimizer over all pairs from the RANSAC pose. The pose
 // is accepted when enough pairs survive the refinement.
+//
+// "Enough" is a share of the frame's features (pnp_inlier_ratio after RANSAC, final_inlier_ratio after the
+// refinement), never below the absolute floors: the matches a wrong candidate produces by chance grow with
+// the number of features, and so must the evidence that rules it out (20 / 30 at 1000 features, 40 / 60 at
+// KITTI's 2000). The caller is expected to confirm the pose against its local map, as the tracker does with
+// a wider projection search, which is where ORB-SLAM2 puts its own 50-inlier test.
 #pragma once
 
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -43,6 +50,7 @@ struct RelocalizationInput {
   std::vector<RelocalizationCandidate> candidates;  // tried in order, e.g. most recent or best scored first
   PinholeCamera camera;  // ideal (undistorted) pinhole camera of the left/colour image
   double bf = 0;         // baseline * fx, for the stereo residual of the refinement
+  double max_stereo_depth = std::numeric_limits<double>::infinity();  // see PoseOptimizationInput
 };
 
 class PnpRelocalizer : public XComponent<RelocalizationInput> {
@@ -51,8 +59,10 @@ class PnpRelocalizer : public XComponent<RelocalizationInput> {
     int max_candidates = 5;
     double ratio = 0.75;               // best distance must be below ratio * second best
     int max_descriptor_distance = 50;  // bits of 256
-    int min_pnp_inliers = 30;
-    int min_final_inliers = 50;
+    double pnp_inlier_ratio = 0.02;    // of the frame's features
+    double final_inlier_ratio = 0.03;
+    int min_pnp_inliers = 15;
+    int min_final_inliers = 20;
   };
 
   // Both throw ConfigError naming the offending key.
@@ -67,7 +77,7 @@ class PnpRelocalizer : public XComponent<RelocalizationInput> {
 
  private:
   Options options_;
-  PoseOptimizer refiner_;  // its min_inliers is min_final_inliers, so its verdict is the acceptance test
+  PoseOptimizer refiner_;  // its own min_inliers is the floor; the share of features is tested here
 };
 
 }  // namespace modslam

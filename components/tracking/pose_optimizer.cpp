@@ -178,7 +178,8 @@ SamplePoseEstimate PoseOptimizer::estimate(const PoseOptimizationInput& input) {
     Measurement& m = ws.measurements[i];
     m.point_world = input.landmark_positions[i];
     // u_r is only predictable with a baseline; without one the match still constrains (u, v).
-    m.stereo = input.bf > 0 && f < features.right_u.size() && features.right_u[f] >= 0;
+    m.stereo = input.bf > 0 && f < features.right_u.size() && features.right_u[f] >= 0 &&
+               !(f < features.depth.size() && features.depth[f] > input.max_stereo_depth);
     m.observed =
         Eigen::Vector3d(kp.undistorted.x(), kp.undistorted.y(), m.stereo ? features.right_u[f] : 0.0);
     m.sqrt_information = 1.0 / std::sqrt(sigma2);

@@ -8,10 +8,11 @@
 //               chi2_stereo (7.815).
 //
 // Each match contributes a reprojection residual (u, v), or (u, v, u_r) when the feature has a right-image
-// coordinate, whitened by its octave's variance and wrapped in a Huber kernel. Several rounds of Ceres
-// Levenberg-Marquardt alternate with a chi-square classification of every match; outliers sit out the next
-// round but return when the pose explains them again. The last round runs without the kernel, so the final
-// pose is the plain least-squares fit to the inliers and its covariance is the inverse of their information.
+// coordinate and is no farther than the input's max_stereo_depth, whitened by its octave's variance and
+// wrapped in a Huber kernel. Several rounds of Ceres Levenberg-Marquardt alternate with a chi-square
+// classification of every match; outliers sit out the next round but return when the pose explains them
+// again. The last round runs without the kernel, so the final pose is the plain least-squares fit to the
+// inliers and its covariance is the inverse of their information.
 //
 // Not thread-safe: an instance keeps its cost-function pool between calls (the tracker calls it twice per
 // frame), so each thread owns its own instance.

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <future>
+#include <limits>
 
 #include <opencv2/imgproc.hpp>
 
@@ -66,6 +67,8 @@ TrackingSettings TrackingSettings::fromParameters(Parameters& p) {
       p.get<int>("min_initial_depth_features", s.min_initial_depth_features, positive, "positive");
   s.last_frame_radius = p.get<float>("last_frame_radius", s.last_frame_radius, positive_f, "positive");
   s.local_map_radius = p.get<float>("local_map_radius", s.local_map_radius, positive_f, "positive");
+  s.wide_search_factor = p.get<float>(
+      "wide_search_factor", s.wide_search_factor, [](const float& v) { return v >= 1; }, "at least 1");
   s.min_motion_matches = p.get<int>("min_motion_matches", s.min_motion_matches, positive, "positive");
   s.min_tracking_inliers = p.get<int>("min_tracking_inliers", s.min_tracking_inliers, positive, "positive");
   s.min_relocalised_inliers =
@@ -120,6 +123,38 @@ const Landmark* Tracker::findLandmark(LandmarkId id) const {
   return it == pending_.end() ? nullptr : &it->second;
 }
 
+std::optional<Tracker::KeyframeView> Tracker::findKeyframe(SampleId id) const {
+  if (!id.valid()) return std::nullopt;
+  if (snapshot_)
+    if (const auto keyframe = snapshot_->value.keyframe(id))
+      // The snapshot holds the keyframe for as long as the tracker pins it.
+      return KeyframeView{id, keyframe->sample.T_world_camera, keyframe->sample.features.get(),
+                          keyframe->landmarks.get()};
+  for (const InFlightKeyframe& keyframe : in_flight_)
+    if (keyframe.id == id)
+      return KeyframeView{id, keyframe.T_world_camera, keyframe.features.get(), &keyframe.landmarks};
+  return std::nullopt;
+}
+
+std::uint32_t Tracker::foundCount(LandmarkId id) const {
+  std::uint32_t found = statistics_.foundOf(id);
+  if (snapshot_)
+    if (const MapPoint* point = snapshot_->value.points.find(id)) found += point->landmark.found_count;
+  for (const InFlightKeyframe& keyframe : in_flight_)
+    if (const auto it = keyframe.found.find(id); it != keyframe.found.end()) found += it->second;
+  return found;
+}
+
+// A keyframe has landed once the map's newest keyframe is it or a later one (mapping applies them in order).
+void Tracker::forgetLandedKeyframes() {
+  const SampleId landed = snapshot_->value.newest_keyframe;
+  if (!landed.valid()) return;
+  std::erase_if(in_flight_, [&](const InFlightKeyframe& keyframe) { return keyframe.id <= landed; });
+  // A pending landmark is done with once its keyframe has landed: the map holds it, or mapping has already
+  // culled or fused it away.
+  std::erase_if(pending_, [&](const auto& entry) { return entry.second.reference_sample <= landed; });
+}
+
 SE3 Tracker::toCalibratedCamera(const SE3& T_world_tracked) const {
   return T_world_tracked * T_tracked_calibrated_;
 }
@@ -161,12 +196,17 @@ std::shared_ptr<const FeatureSet> Tracker::extractFeatures(const SensorFrame& se
       slots_.stereo_depth->extract({&left_features, &right_set, left, right, &*stereo_camera_}));
 }
 
+double Tracker::maxStereoDepth() const {
+  return stereo_ ? settings_.close_depth_baselines * baseline_ : std::numeric_limits<double>::infinity();
+}
+
 int Tracker::optimisePose(FrameState& frame, const CorrespondenceSet<C2FeatureLandmark>& matches) {
   PoseOptimizationInput input;
   input.features = frame.features.get();
   input.matches = &matches;
   input.camera = camera_;
   input.bf = bf_;
+  input.max_stereo_depth = maxStereoDepth();
   input.initial_T_world_camera = frame.T_world_camera;
   input.landmark_positions.reserve(matches.size());
   for (const auto& m : matches)
@@ -180,7 +220,50 @@ int Tracker::optimisePose(FrameState& frame, const CorrespondenceSet<C2FeatureLa
   return static_cast<int>(estimate.inliers);
 }
 
-bool Tracker::trackLastFrame(FrameState& frame, const SE3& predicted) {
+bool Tracker::trackMotion(FrameState& frame, std::string& reason) {
+  const auto prediction = slots_.motion->estimate(
+      {StampedPose{last_->stamp, last_->T_world_camera}, before_last_pose_, frame.stamp});
+  if (prediction.valid) {
+    if (trackLastFrame(frame, prediction.T_world_camera.pose, settings_.last_frame_radius)) return true;
+    reason = "too few matches with the last frame";
+  } else {
+    reason = prediction.failure_reason;
+  }
+  // No usable motion prior (just initialised or relocalised, or a sudden turn or jolt): match descriptors
+  // with the last frame and the reference keyframe, as ORB-SLAM2 tracks its reference keyframe.
+  std::string without_prior;
+  if (trackWithoutPrior(frame, without_prior)) {
+    log::get("tracking")->debug("{:.3f} s: {}; tracked by descriptor matching", frame.stamp, reason);
+    return true;
+  }
+  reason += "; " + without_prior;
+  log::get("tracking")->debug("{:.3f} s: {}", frame.stamp, reason);
+  // Then the projection search around the last pose (or the prediction), widened.
+  const SE3 centre = prediction.valid ? prediction.T_world_camera.pose : last_->T_world_camera;
+  if (trackLastFrame(frame, centre, settings_.last_frame_radius * settings_.wide_search_factor)) return true;
+  reason += "; too few matches in the widened search";
+  return false;
+}
+
+bool Tracker::trackWithoutPrior(FrameState& frame, std::string& reason) {
+  RelocalizationInput input = relocalisationInput(frame);
+  input.candidates.push_back(
+      relocalisationCandidate(SampleId(), *last_->features, last_->landmarks));  // the last frame
+  const auto reference = findKeyframe(reference_keyframe_);
+  if (reference)
+    input.candidates.push_back(
+        relocalisationCandidate(reference->id, *reference->features, *reference->landmarks));
+  const SamplePoseEstimate estimate = slots_.relocalizer->estimate(input);
+  if (!estimate.valid) {
+    reason = "descriptor matching with the last frame and reference keyframe: " + estimate.failure_reason;
+    return false;
+  }
+  frame.T_world_camera = estimate.T_world_camera.pose;
+  std::fill(frame.landmarks.begin(), frame.landmarks.end(), LandmarkId());
+  return true;
+}
+
+bool Tracker::trackLastFrame(FrameState& frame, const SE3& predicted, float radius) {
   std::vector<ProjectionCandidate> candidates;
   for (FeatureIndex i = 0; i < last_->landmarks.size(); ++i) {
     const Landmark* lm = last_->landmarks[i].valid() ? findLandmark(last_->landmarks[i]) : nullptr;
@@ -191,9 +274,8 @@ bool Tracker::trackLastFrame(FrameState& frame, const SE3& predicted) {
     candidates.push_back(c);
   }
   frame.T_world_camera = predicted;
-  ProjectionMatchInput input{
-      frame.features.get(),       &frame.grid, &camera_, bf_, predicted, &candidates, nullptr,
-      settings_.last_frame_radius};
+  ProjectionMatchInput input{frame.features.get(), &frame.grid, &camera_, bf_, predicted,
+                             &candidates,          nullptr,     radius};
   auto matches = matchByProjection(input);
   if (static_cast<int>(matches.size()) < settings_.min_motion_matches) {
     input.radius *= 2;  // a sudden acceleration: search wider before giving up
@@ -219,6 +301,11 @@ int Tracker::trackLocalMap(FrameState& frame, float radius, int& match_count,
       for (const auto& obs : point->observations)
         ++observing[obs.sample];
   }
+  // Keyframes on their way into the map observe what they were sent with.
+  for (const InFlightKeyframe& keyframe : in_flight_)
+    for (const LandmarkId id : keyframe.landmarks)
+      if (id.valid() && id.value < local_mark_.size() && local_mark_[id.value] == frame_counter_)
+        ++observing[keyframe.id];
   std::vector<std::pair<int, SampleId>> ranked;
   for (const auto& [id, count] : observing)
     ranked.emplace_back(count, id);
@@ -228,8 +315,10 @@ int Tracker::trackLocalMap(FrameState& frame, float radius, int& match_count,
   std::vector<SampleId> local;
   for (const auto& [count, id] : ranked)
     local.push_back(id);
-  // Without tracked landmarks (just relocalised) the neighbourhood starts from the keyframes given.
+  // Without tracked landmarks (just relocalised, or posed by descriptor matching) the neighbourhood starts
+  // from the keyframes given, else from the reference keyframe.
   if (local.empty()) local = seeds;
+  if (local.empty() && reference_keyframe_.valid()) local.push_back(reference_keyframe_);
   if (!ranked.empty()) reference_keyframe_ = ranked.front().second;
   const std::size_t direct = local.size();
   for (std::size_t k = 0; k < direct && int(local.size()) < settings_.local_keyframes; ++k) {
@@ -255,11 +344,11 @@ int Tracker::trackLocalMap(FrameState& frame, float radius, int& match_count,
     candidates.push_back(projectionCandidate(lm));
   };
   for (const SampleId id : local) {
-    const auto keyframe = map.keyframe(id);
+    const auto keyframe = findKeyframe(id);
     if (!keyframe) continue;
     for (const LandmarkId lid : *keyframe->landmarks)
       if (lid.valid())
-        if (const MapPoint* point = map.points.find(lid)) consider(point->landmark);
+        if (const Landmark* landmark = findLandmark(lid)) consider(*landmark);
   }
   for (const auto& [id, lm] : pending_)
     consider(lm);
@@ -288,7 +377,7 @@ std::vector<SampleId> Tracker::relocalisationCandidates(const FrameState& frame)
   const KeyframeMap& map = snapshot_->value;
   std::vector<SampleId> out;
   const auto add = [&](SampleId id) {
-    if (int(out.size()) < settings_.relocalisation_candidates && map.keyframes.contains(id) &&
+    if (int(out.size()) < settings_.relocalisation_candidates && findKeyframe(id) &&
         std::find(out.begin(), out.end(), id) == out.end())
       out.push_back(id);
   };
@@ -300,35 +389,47 @@ std::vector<SampleId> Tracker::relocalisationCandidates(const FrameState& frame)
     for (const PlaceCandidate& candidate : scorePlaces(map, index->value, bow, shared, {}, {}))
       add(candidate.keyframe);
   }
-  // The newest keyframes as well: loop closing adds a keyframe to its database only after mapping, so the
-  // place just left may not be in it yet.
+  // The newest keyframes as well, those still on their way into the map first: loop closing adds a
+  // keyframe to its database only after mapping, so the place just left may not be in it yet.
+  for (auto it = in_flight_.rbegin(); it != in_flight_.rend(); ++it)
+    add(it->id);
   for (std::uint64_t id = map.newest_keyframe.value + 1;
        id-- > 0 && int(out.size()) < settings_.relocalisation_candidates;)
     add(SampleId(id));
   return out;
 }
 
-bool Tracker::relocalise(FrameState& frame) {
-  const KeyframeMap& map = snapshot_->value;
-  if (!map.newest_keyframe.valid()) return false;
+RelocalizationCandidate Tracker::relocalisationCandidate(SampleId id, const FeatureSet& features,
+                                                         const std::vector<LandmarkId>& landmarks) const {
+  RelocalizationCandidate candidate;
+  candidate.id = id;
+  candidate.features = &features;
+  candidate.landmark_world.resize(landmarks.size());
+  for (std::size_t i = 0; i < landmarks.size(); ++i)
+    if (landmarks[i].valid())
+      if (const Landmark* landmark = findLandmark(landmarks[i]))
+        candidate.landmark_world[i] = landmark->position_world;
+  return candidate;
+}
+
+RelocalizationInput Tracker::relocalisationInput(const FrameState& frame) const {
   RelocalizationInput input;
   input.frame = frame.features.get();
   input.camera = camera_;
   input.bf = bf_;
-  std::vector<std::shared_ptr<const Keyframe>> held;  // keeps candidates alive while the input points at them
+  input.max_stereo_depth = maxStereoDepth();
+  return input;
+}
+
+bool Tracker::relocalise(FrameState& frame) {
+  if (!snapshot_->value.newest_keyframe.valid() && in_flight_.empty()) return false;
+  RelocalizationInput input = relocalisationInput(frame);
   std::vector<SampleId> seeds;
   for (const SampleId id : relocalisationCandidates(frame)) {
-    const auto keyframe = map.keyframe(id);
-    held.push_back(keyframe);
-    seeds.push_back(keyframe->sample.id);
-    RelocalizationCandidate candidate;
-    candidate.id = keyframe->sample.id;
-    candidate.features = keyframe->sample.features.get();
-    candidate.landmark_world.resize(keyframe->landmarks->size());
-    for (std::size_t i = 0; i < keyframe->landmarks->size(); ++i)
-      if (const MapPoint* point = map.points.find((*keyframe->landmarks)[i]))
-        candidate.landmark_world[i] = point->landmark.position_world;
-    input.candidates.push_back(std::move(candidate));
+    // The views point into the pinned snapshot or in_flight_, both unchanged until the next frame.
+    const auto keyframe = findKeyframe(id);
+    seeds.push_back(id);
+    input.candidates.push_back(relocalisationCandidate(id, *keyframe->features, *keyframe->landmarks));
   }
   const SamplePoseEstimate estimate = slots_.relocalizer->estimate(input);
   if (!estimate.valid) {
@@ -384,33 +485,30 @@ void Tracker::insertKeyframe(FrameState& frame, TrackingResult& result) {
   change.insertions.push_back(std::move(insertion));
   change.statistics = statistics_.drain();
   const SampleId id = change.insertions.front().sample.id;
+  InFlightKeyframe in_flight{id, frame.T_world_camera, frame.features, frame.landmarks, {}};
+  for (const LandmarkStatistics& statistics : change.statistics)
+    if (statistics.found > 0) in_flight.found.emplace(statistics.landmark, statistics.found);
   if (!keyframe_queue_.push(std::move(change))) {
     log::get("tracking")->warn("keyframe {} not sent: the mapping queue is closed", id.value);
     return;
   }
+  in_flight_.push_back(std::move(in_flight));
   reference_keyframe_ = id;
-  newest_sent_ = {id, frame.T_world_camera};
   frames_since_keyframe_ = 0;
   result.keyframe = true;
   result.keyframe_id = id;
 }
 
 void Tracker::decideKeyframe(FrameState& frame, TrackingResult& result, int inliers) {
-  const KeyframeMap& map = snapshot_->value;
   KeyframeDecisionInput input;
   input.frames_since_keyframe = frames_since_keyframe_;
   input.tracked_landmarks = inliers;
   input.mapping_idle = keyframe_queue_.depth() == 0 && !mapping_busy_.load(std::memory_order_relaxed);
-  const auto reference = map.keyframe(reference_keyframe_);
-  if (!reference) return;  // our last keyframe is still on its way into the map: decide once it is there
-  for (const LandmarkId id : *reference->landmarks) {
-    if (!id.valid()) continue;
-    const MapPoint* point = map.points.find(id);
-    if (!point) continue;
-    // Found since the last keyframe, not yet in the map.
-    const std::uint32_t found = point->landmark.found_count + statistics_.foundOf(id);
-    if (found >= std::uint32_t(settings_.reference_min_found)) ++input.reference_tracked_landmarks;
-  }
+  const auto reference = findKeyframe(reference_keyframe_);
+  if (!reference) return;  // culled between two frames: the next local map names another reference
+  for (const LandmarkId id : *reference->landmarks)
+    if (id.valid() && findLandmark(id) && foundCount(id) >= std::uint32_t(settings_.reference_min_found))
+      ++input.reference_tracked_landmarks;
   const double close = settings_.close_depth_baselines * baseline_;
   for (FeatureIndex i = 0; i < frame.features->size(); ++i)
     if (frame.features->hasDepth(i) && frame.features->depth[i] < close)
@@ -449,14 +547,10 @@ void Tracker::declareLost(TrackingResult& result, const std::string& reason) {
 }
 
 void Tracker::describeReference(const FrameState& frame, TrackingResult& result) const {
-  std::optional<SE3> T_world_reference;
-  if (newest_sent_ && newest_sent_->first == reference_keyframe_)
-    T_world_reference = newest_sent_->second;
-  else if (const auto keyframe = snapshot_->value.keyframe(reference_keyframe_))
-    T_world_reference = keyframe->sample.T_world_camera;
-  if (!T_world_reference) return;
+  const auto reference = findKeyframe(reference_keyframe_);
+  if (!reference) return;
   result.reference_keyframe = reference_keyframe_;
-  result.T_reference_camera = T_world_reference->inverse() * frame.T_world_camera;
+  result.T_reference_camera = reference->T_world_camera.inverse() * frame.T_world_camera;
 }
 
 // A loop correction moved the map: the tracker's own state moves with the keyframe it tracks against, so
@@ -477,7 +571,8 @@ void Tracker::followLoopCorrections() {
     if (before_last_pose_) before_last_pose_->T_world_camera = delta * before_last_pose_->T_world_camera;
     for (auto& [id, landmark] : pending_)
       landmark.position_world = delta * landmark.position_world;
-    if (newest_sent_) newest_sent_->second = delta * newest_sent_->second;
+    for (InFlightKeyframe& keyframe : in_flight_)
+      keyframe.T_world_camera = delta * keyframe.T_world_camera;
     log::get("tracking")
         ->info("following loop correction {}: the tracked pose moves {:.3f} m", record->epoch, moved);
   }
@@ -514,11 +609,7 @@ TrackingResult Tracker::trackFrame(TracedFrame traced) {
   snapshot_ = map_.snapshot();
   result.map_version = snapshot_->version;
   followLoopCorrections();
-  // A pending landmark is done with once its keyframe has landed: the map holds it, or mapping has already
-  // culled or fused it away.
-  const SampleId landed = snapshot_->value.newest_keyframe;
-  for (auto it = pending_.begin(); it != pending_.end();)
-    it = landed.valid() && it->second.reference_sample <= landed ? pending_.erase(it) : std::next(it);
+  forgetLandedKeyframes();
 
   std::string error;
   FrameState frame;
@@ -568,13 +659,8 @@ TrackingResult Tracker::trackFrame(TracedFrame traced) {
 
   bool tracked = false;
   bool relocalised = false;
-  if (state_ == TrackingState::kOk || state_ == TrackingState::kRelocalised) {
-    const auto prediction = slots_.motion->estimate(
-        {StampedPose{last_->stamp, last_->T_world_camera}, before_last_pose_, frame.stamp});
-    tracked = prediction.valid && trackLastFrame(frame, prediction.T_world_camera.pose);
-    if (!tracked)
-      result.reason = prediction.valid ? "too few matches with the last frame" : prediction.failure_reason;
-  }
+  if (state_ == TrackingState::kOk || state_ == TrackingState::kRelocalised)
+    tracked = trackMotion(frame, result.reason);
   if (!tracked) {
     relocalised = relocalise(frame);
     tracked = relocalised;

@@ -66,6 +66,10 @@ struct TrackingSettings {
   int min_motion_matches = 20;
   int min_tracking_inliers = 30;
   int min_relocalised_inliers = 50;
+  // When the motion model has no velocity or its prediction finds too few matches: the projection search
+  // around the last pose, widened by this factor, after the descriptor matching with the last frame and the
+  // reference keyframe has failed too.
+  float wide_search_factor = 4.0f;
   int relocalisation_candidates = 8;
   int local_keyframes = 60;
   int min_frame_depth_features = 20;  // RGB-D: fewer features with depth than this means a depth fault
@@ -106,6 +110,14 @@ class Tracker {
     std::vector<LandmarkId> landmarks;  // per feature: matched inlier landmark
   };
 
+  // A keyframe as the tracker sees it: from the pinned snapshot, else one it has sent that has not landed.
+  struct KeyframeView {
+    SampleId id;
+    SE3 T_world_camera;
+    const FeatureSet* features = nullptr;
+    const std::vector<LandmarkId>* landmarks = nullptr;  // per feature
+  };
+  std::optional<KeyframeView> findKeyframe(SampleId id) const;
   // Landmark as the tracker sees it now: from the pinned snapshot, else from its pending set.
   const Landmark* findLandmark(LandmarkId id) const;
 
@@ -115,8 +127,17 @@ class Tracker {
   SamplePoseEstimate estimatePose(const PoseOptimizationInput& input);
   std::shared_ptr<const FeatureSet> extractFeatures(const SensorFrame& frame, std::string& error);
   void initialise(FrameState& frame, TrackingResult& result);
-  bool trackLastFrame(FrameState& frame, const SE3& predicted);
+  // The steps tried in turn for a frame after a tracked one, each leaving the reason it failed in `reason`.
+  bool trackMotion(FrameState& frame, std::string& reason);
+  bool trackLastFrame(FrameState& frame, const SE3& predicted, float radius);
+  bool trackWithoutPrior(FrameState& frame, std::string& reason);
   bool relocalise(FrameState& frame);
+  RelocalizationCandidate relocalisationCandidate(SampleId id, const FeatureSet& features,
+                                                  const std::vector<LandmarkId>& landmarks) const;
+  RelocalizationInput relocalisationInput(const FrameState& frame) const;
+  // Stereo features beyond the close-depth threshold are monocular observations for the pose (see
+  // PoseOptimizationInput); RGB-D depth is measured, not triangulated, and keeps its virtual right u.
+  double maxStereoDepth() const;
   std::vector<SampleId> relocalisationCandidates(const FrameState& frame) const;
   void followLoopCorrections();
   void describeReference(const FrameState& frame, TrackingResult& result) const;
@@ -156,19 +177,23 @@ class Tracker {
   // Keyframes sent to mapping that the pinned snapshot does not hold yet. ORB-SLAM2's tracker sees its new
   // keyframe at once; reading these alongside the snapshot gives the same decisions however far behind
   // the mapping thread is (without it, the frame after a keyframe chose the previous reference keyframe).
+  // Under load the mapping thread may hold several of them; the tracker's decisions (reference keyframe,
+  // local map, keyframe need, relocalisation candidates) must not depend on how far behind it is.
   struct InFlightKeyframe {
     SampleId id;
-    std::vector<LandmarkId> landmarks;           // its valid landmark ids, sorted
-    std::vector<LandmarkStatistics> statistics;  // sent with it, so not yet in the snapshot's counts
+    SE3 T_world_camera;  // as sent, moved by loop corrections since
+    std::shared_ptr<const FeatureSet> features;
+    std::vector<LandmarkId> landmarks;                    // per feature
+    std::unordered_map<LandmarkId, std::uint32_t> found;  // found counts sent with it, not yet in the map's
   };
-  std::vector<InFlightKeyframe> in_flight_;
-  std::vector<std::uint32_t> in_flight_found_;  // per landmark id: found counts of in_flight_'s statistics
+  std::vector<InFlightKeyframe> in_flight_;  // oldest first
   void forgetLandedKeyframes();
-  std::uint32_t foundCount(const Landmark& landmark) const;
+  // Frames that found the landmark: the map's count, what in-flight keyframes carry and what this tracker
+  // has counted since its last keyframe.
+  std::uint32_t foundCount(LandmarkId id) const;
   std::optional<FrameState> last_;
   std::optional<StampedPose> before_last_pose_;
   SampleId reference_keyframe_;
-  std::optional<std::pair<SampleId, SE3>> newest_sent_;  // the last keyframe sent to mapping, as sent
   int frames_since_keyframe_ = 0;
   int frames_since_relocalisation_ = 1000;
   std::string relocalisation_failure_;

@@ -82,7 +82,8 @@ std::vector<FeatureIndex> featuresOf(const LandmarkEstimates& estimates) {
 
 TEST(DepthLandmarkCreator, PositionsArePoseTimesUnprojectedUndistortedPixel) {
   const Frame frame = makeFrame(40, 30, 10, 1);
-  DepthLandmarkCreator creator(DepthLandmarkCreator::Options{.min_new = 1000});  // use every point
+  DepthLandmarkCreator creator(
+      DepthLandmarkCreator::Options{.min_new = 1000, .min_observed_fraction = 0});  // use every point
   const auto estimates = creator.estimate(frame.input());
   ASSERT_EQ(estimates.landmarks.size(), 70u);
   for (const auto& l : estimates.landmarks) {
@@ -96,7 +97,7 @@ TEST(DepthLandmarkCreator, PositionsArePoseTimesUnprojectedUndistortedPixel) {
 
 TEST(DepthLandmarkCreator, AllClosePointsAreUsedAndNoFarOnesWhenThatIsEnough) {
   const Frame frame = makeFrame(60, 50, 5, 2);
-  DepthLandmarkCreator creator(DepthLandmarkCreator::Options{.min_new = 30});
+  DepthLandmarkCreator creator(DepthLandmarkCreator::Options{.min_new = 30, .min_observed_fraction = 0});
   ASSERT_DOUBLE_EQ(creator.closeDepth(kBaseline), 3.2);
   const auto estimates = creator.estimate(frame.input());
   std::vector<FeatureIndex> expected = byDepth(frame);
@@ -108,7 +109,7 @@ TEST(DepthLandmarkCreator, AllClosePointsAreUsedAndNoFarOnesWhenThatIsEnough) {
 
 TEST(DepthLandmarkCreator, FarPointsOnlyUntilMinNewClosestFirst) {
   const Frame frame = makeFrame(20, 50, 5, 3);
-  DepthLandmarkCreator creator(DepthLandmarkCreator::Options{.min_new = 45});
+  DepthLandmarkCreator creator(DepthLandmarkCreator::Options{.min_new = 45, .min_observed_fraction = 0});
   const auto estimates = creator.estimate(frame.input());
   std::vector<FeatureIndex> expected = byDepth(frame);
   ASSERT_EQ(expected.size(), 70u);
@@ -129,11 +130,36 @@ TEST(DepthLandmarkCreator, FarPointsOnlyUntilMinNewClosestFirst) {
   std::vector<FeatureIndex> nearest = byDepth(all_far);
   nearest.resize(12);
   EXPECT_EQ(featuresOf(
-                DepthLandmarkCreator(DepthLandmarkCreator::Options{.min_new = 12}).estimate(all_far.input())),
+                DepthLandmarkCreator(DepthLandmarkCreator::Options{.min_new = 12, .min_observed_fraction = 0})
+                    .estimate(all_far.input())),
             nearest);
-  EXPECT_TRUE(DepthLandmarkCreator(DepthLandmarkCreator::Options{.min_new = 0})
+  EXPECT_TRUE(DepthLandmarkCreator(DepthLandmarkCreator::Options{.min_new = 0, .min_observed_fraction = 0})
                   .estimate(all_far.input())
                   .landmarks.empty());
+}
+
+TEST(DepthLandmarkCreator, FarPointsFillUpWhatAKeyframeThatTracksLittleObserves) {
+  // 20 close and 50 far features with depth, 5 without: a first keyframe (nothing tracked) takes far points
+  // until half its 75 features observe a landmark; one that already tracks 40 takes only the close ones.
+  Frame frame = makeFrame(20, 50, 5, 3);
+  DepthLandmarkCreator creator(DepthLandmarkCreator::Options{.min_new = 0, .min_observed_fraction = 0.5});
+  std::vector<FeatureIndex> expected = byDepth(frame);
+  expected.resize(37);  // floor(0.5 * 75)
+  EXPECT_EQ(featuresOf(creator.estimate(frame.input())), expected);
+
+  std::vector<bool> taken(frame.features.size(), false);
+  const std::vector<FeatureIndex> far_first = [&] {
+    std::vector<FeatureIndex> order = byDepth(frame);
+    return std::vector<FeatureIndex>(order.rbegin(), order.rbegin() + 40);
+  }();
+  for (const FeatureIndex i : far_first)
+    taken[i] = true;
+  DepthLandmarkInput input = frame.input();
+  input.feature_taken = &taken;
+  const auto tracking = creator.estimate(input);
+  for (const auto& l : tracking.landmarks)
+    EXPECT_LE(frame.features.depth[l.feature], 3.2f) << "feature " << l.feature;
+  EXPECT_EQ(tracking.landmarks.size(), 20u);
 }
 
 TEST(DepthLandmarkCreator, TakenFeaturesAndFeaturesWithoutDepthAreSkipped) {
@@ -148,7 +174,7 @@ TEST(DepthLandmarkCreator, TakenFeaturesAndFeaturesWithoutDepthAreSkipped) {
     frame.features.keypoints.push_back(kp);
     frame.taken.push_back(false);
   }
-  DepthLandmarkCreator creator(DepthLandmarkCreator::Options{.min_new = 1000});
+  DepthLandmarkCreator creator(DepthLandmarkCreator::Options{.min_new = 1000, .min_observed_fraction = 0});
   const auto estimates = creator.estimate(frame.input());
   std::set<FeatureIndex> used;
   for (const auto& l : estimates.landmarks) {
@@ -165,7 +191,8 @@ TEST(DepthLandmarkCreator, TakenFeaturesAndFeaturesWithoutDepthAreSkipped) {
   small.taken.assign(small.features.size(), false);
   small.taken[order[0]] = true;
   const auto replaced =
-      DepthLandmarkCreator(DepthLandmarkCreator::Options{.min_new = 4}).estimate(small.input());
+      DepthLandmarkCreator(DepthLandmarkCreator::Options{.min_new = 4, .min_observed_fraction = 0})
+          .estimate(small.input());
   EXPECT_EQ(featuresOf(replaced), (std::vector<FeatureIndex>{order[1], order[2], order[3], order[4]}));
 }
 
@@ -173,13 +200,15 @@ TEST(DepthLandmarkCreator, MaxNewIsRespected) {
   const Frame frame = makeFrame(60, 30, 0, 7);
   const std::vector<FeatureIndex> order = byDepth(frame);
   for (const int max_new : {1, 25, 60, 75}) {
-    DepthLandmarkCreator creator(DepthLandmarkCreator::Options{.min_new = 70, .max_new = max_new});
+    DepthLandmarkCreator creator(
+        DepthLandmarkCreator::Options{.min_new = 70, .min_observed_fraction = 0, .max_new = max_new});
     const auto estimates = creator.estimate(frame.input());
     std::vector<FeatureIndex> expected(order.begin(), order.begin() + std::min(max_new, 70));
     EXPECT_EQ(featuresOf(estimates), expected) << "max_new " << max_new;
   }
   // 0 means no limit.
-  DepthLandmarkCreator unlimited(DepthLandmarkCreator::Options{.min_new = 1000, .max_new = 0});
+  DepthLandmarkCreator unlimited(
+      DepthLandmarkCreator::Options{.min_new = 1000, .min_observed_fraction = 0, .max_new = 0});
   EXPECT_EQ(unlimited.estimate(frame.input()).landmarks.size(), 90u);
 }
 
@@ -191,14 +220,15 @@ TEST(DepthLandmarkCreator, CloseDepthScalesWithTheBaseline) {
     frame.features.keypoints.push_back(kp);
     frame.features.depth.push_back(depth);
   }
-  DepthLandmarkCreator creator(DepthLandmarkCreator::Options{.close_depth_baselines = 25, .min_new = 0});
+  DepthLandmarkCreator creator(
+      DepthLandmarkCreator::Options{.close_depth_baselines = 25, .min_new = 0, .min_observed_fraction = 0});
   // 25 x 0.08 = 2 m: the two points nearer than that.
   EXPECT_EQ(featuresOf(creator.estimate(frame.input())), (std::vector<FeatureIndex>{0, 1}));
 }
 
 TEST(DepthLandmarkCreator, ParametersAreReadAndBadValuesRejectedNamingTheKey) {
-  for (const char* yaml :
-       {"{close_depth_baselines: 0}", "{close_depth_baselines: -2}", "{min_new: -1}", "{max_new: -5}"}) {
+  for (const char* yaml : {"{close_depth_baselines: 0}", "{close_depth_baselines: -2}", "{min_new: -1}",
+                           "{max_new: -5}", "{min_observed_fraction: 1.5}"}) {
     Parameters parameters(YAML::Load(yaml), "mapping.landmark_creator");
     const std::string key = YAML::Load(yaml).begin()->first.as<std::string>();
     try {
@@ -209,7 +239,8 @@ TEST(DepthLandmarkCreator, ParametersAreReadAndBadValuesRejectedNamingTheKey) {
     }
   }
   const Frame frame = makeFrame(30, 30, 0, 9);
-  Parameters parameters(YAML::Load("{close_depth_baselines: 10, min_new: 12}"), "mapping.landmark_creator");
+  Parameters parameters(YAML::Load("{close_depth_baselines: 10, min_new: 12, min_observed_fraction: 0}"),
+                        "mapping.landmark_creator");
   DepthLandmarkCreator creator(parameters);
   parameters.finish();
   EXPECT_DOUBLE_EQ(creator.closeDepth(0.1), 1.0);

@@ -96,7 +96,7 @@ TEST(MotionModel, GapBeyondMaxGapIsInvalid) {
 
   // Within the gap, and exactly at it, there is a prediction.
   EXPECT_TRUE(model.estimate(twoPoses(kStart, 1.0, t1, 1.1, 1.5)).valid);
-  EXPECT_TRUE(model.estimate(twoPoses(kStart, 1.0, t1, 1.0, 1.5)).valid);
+  EXPECT_TRUE(model.estimate(twoPoses(kStart, 0.9, t1, 1.0, 1.5)).valid);
 
   // A stamp before the last pose is no prediction either.
   estimate = model.estimate(twoPoses(kStart, 1.0, t1, 1.1, 1.05));
@@ -110,19 +110,18 @@ TEST(MotionModel, GapBeyondMaxGapIsInvalid) {
   EXPECT_FALSE(model.estimate(single).valid);
 }
 
-TEST(MotionModel, OnlyOnePreviousPoseIsReturnedAsIs) {
+TEST(MotionModel, OnlyOnePreviousPoseGivesNoPrediction) {
   MotionModel model;
   MotionPredictionInput in;
   in.previous = StampedPose{3.0, kStart};
   in.stamp = 3.5;
   const auto estimate = model.estimate(in);
-  ASSERT_TRUE(estimate.valid) << estimate.failure_reason;
-  EXPECT_LT(difference(estimate.T_world_camera.pose, kStart), kTolerance);
+  EXPECT_FALSE(estimate.valid);
+  EXPECT_EQ(estimate.failure_reason, "no velocity yet (one previous pose)");
 
-  // Two previous poses with the same stamp give no velocity: the last pose as well.
+  // Two previous poses with the same stamp give no velocity either.
   const auto same_stamp = model.estimate(twoPoses(kStart * steps()[3], 3.0, kStart, 3.0, 3.5));
-  ASSERT_TRUE(same_stamp.valid);
-  EXPECT_LT(difference(same_stamp.T_world_camera.pose, kStart), kTolerance);
+  EXPECT_FALSE(same_stamp.valid);
 }
 
 TEST(MotionModel, ParametersAreReadAndBadValuesRejectedNamingTheKey) {

@@ -183,9 +183,9 @@ TEST(PnpRelocalizer, FailsCleanlyWhenDescriptorsDoNotMatch) {
   PnpRelocalizer relocalizer(PnpRelocalizer::Options{});
   const auto estimate = relocalizer.estimate(scene.input({scene.candidate(11), scene.candidate(12)}));
   EXPECT_FALSE(estimate.valid);
-  EXPECT_NE(estimate.failure_reason.find(
-                "no candidate gave a pose (2 tried; best keyframe 11: 0 descriptor matches"),
-            std::string::npos)
+  EXPECT_NE(estimate.failure_reason.find("no candidate gave a pose (2 tried, "), std::string::npos)
+      << estimate.failure_reason;
+  EXPECT_NE(estimate.failure_reason.find("best keyframe 11: 0 descriptor matches"), std::string::npos)
       << estimate.failure_reason;
 }
 
@@ -204,15 +204,16 @@ TEST(PnpRelocalizer, SurvivesMostlyWrongMatches) {
 TEST(PnpRelocalizer, ReportsTheBestCandidatesInlierCountWhenTooFewSurvive) {
   // ~95 descriptor matches of which ~40 are right: PnP succeeds, the refinement keeps fewer than 50.
   const RelocScene scene = makeRelocScene({.seed = 5, .landmarks = 120, .displaced_ratio = 0.6});
-  PnpRelocalizer relocalizer(PnpRelocalizer::Options{});
+  PnpRelocalizer relocalizer(PnpRelocalizer::Options{.min_final_inliers = 50});
   const auto estimate = relocalizer.estimate(scene.input({scene.candidate(3)}));
   EXPECT_FALSE(estimate.valid);
   const auto true_matches =
       std::count(scene.frame_is_true_match.begin(), scene.frame_is_true_match.end(), true);
   ASSERT_LT(true_matches, 50);
   ASSERT_GE(true_matches, 30);
-  EXPECT_NE(estimate.failure_reason.find("no candidate gave a pose (1 tried; best keyframe 3: "),
-            std::string::npos)
+  EXPECT_NE(estimate.failure_reason.find("no candidate gave a pose (1 tried, "), std::string::npos)
+      << estimate.failure_reason;
+  EXPECT_NE(estimate.failure_reason.find(" 50 refined inliers needed; best keyframe 3: "), std::string::npos)
       << estimate.failure_reason;
   // The refined count is reported and cannot exceed the matches that are right.
   const std::string refined_suffix = " inliers after refinement)";
@@ -221,6 +222,24 @@ TEST(PnpRelocalizer, ReportsTheBestCandidatesInlierCountWhenTooFewSurvive) {
   const int refined = std::stoi(head.substr(head.rfind(' ') + 1));
   EXPECT_GE(refined, 30) << estimate.failure_reason;
   EXPECT_LE(refined, true_matches) << estimate.failure_reason;
+}
+
+TEST(PnpRelocalizer, NeedsMoreInliersWhenTheFrameHasMoreFeatures) {
+  // The same ~40 right matches: enough evidence in a frame of a few hundred features, not in one of 3000,
+  // where as many chance matches with a wrong place are expected.
+  const RelocScene few = makeRelocScene({.seed = 5, .landmarks = 120, .displaced_ratio = 0.6});
+  const RelocScene many =
+      makeRelocScene({.seed = 5, .landmarks = 120, .distractors = 3000, .displaced_ratio = 0.6});
+  ASSERT_GT(many.frame.size(), 3000u);
+  PnpRelocalizer relocalizer(PnpRelocalizer::Options{});
+  const auto accepted = relocalizer.estimate(few.input({few.candidate(3)}));
+  EXPECT_TRUE(accepted.valid) << accepted.failure_reason;
+  const auto refused = relocalizer.estimate(many.input({many.candidate(3)}));
+  EXPECT_FALSE(refused.valid);
+  const auto needed = static_cast<std::size_t>(std::ceil(0.03 * static_cast<double>(many.frame.size())));
+  EXPECT_NE(refused.failure_reason.find(" " + std::to_string(needed) + " refined inliers needed"),
+            std::string::npos)
+      << refused.failure_reason;
 }
 
 TEST(PnpRelocalizer, RejectsCandidatesWithOtherDescriptors) {
@@ -243,8 +262,9 @@ TEST(PnpRelocalizer, WithoutCandidatesIsInvalidWithAReason) {
 }
 
 TEST(PnpRelocalizer, ParametersRejectBadValuesNamingTheKey) {
-  for (const char* yaml : {"{max_candidates: 0}", "{ratio: 1.5}", "{max_descriptor_distance: 300}",
-                           "{min_pnp_inliers: 4}", "{min_final_inliers: 0}"}) {
+  for (const char* yaml :
+       {"{max_candidates: 0}", "{ratio: 1.5}", "{max_descriptor_distance: 300}", "{min_pnp_inliers: 4}",
+        "{min_final_inliers: 0}", "{pnp_inlier_ratio: -0.1}", "{final_inlier_ratio: 2}"}) {
     Parameters parameters(YAML::Load(yaml), "tracking.relocalizer");
     const std::string key = YAML::Load(yaml).begin()->first.as<std::string>();
     try {
