@@ -27,48 +27,58 @@ cv::Vec3b toPixel(const cv::Vec3f& colour) {
 
 class ViewRenderer {
  public:
-  ViewRenderer(const TexturedRoomScene& scene, const PinholeCamera& camera, const SE3& T_world_camera)
+  ViewRenderer(const TexturedRoomScene& scene, const MoverSnapshot& movers, const PinholeCamera& camera,
+               const SE3& T_world_camera)
       : scene_(scene),
+        movers_(movers),
         camera_(camera),
         rotation_(T_world_camera.rotationMatrix()),
         origin_(T_world_camera.translation()) {
     if (!camera.distortion().isZero())
       throw std::invalid_argument(
           "the synthetic renderer draws ideal pinhole images: camera distortion must be zero");
+    if (movers.boxes().size() > 255)
+      throw std::invalid_argument("the synthetic renderer labels at most 255 movers");
     tiles_x_ = (camera.width() + kTileSize - 1) / kTileSize;
-    tile_boxes_.resize(static_cast<std::size_t>(tiles_x_) * ((camera.height() + kTileSize - 1) / kTileSize));
+    const std::size_t tiles =
+        static_cast<std::size_t>(tiles_x_) * ((camera.height() + kTileSize - 1) / kTileSize);
+    tile_boxes_.resize(tiles);
+    tile_movers_.resize(tiles);
+    const SE3 T_camera_world = T_world_camera.inverse();
     for (int k = 0; k < static_cast<int>(scene.boxes().size()); ++k)
-      addToOverlappedTiles(k, T_world_camera);
+      addToOverlappedTiles(scene.boxes()[k], k, T_camera_world, tile_boxes_);
+    for (int k = 0; k < static_cast<int>(movers.boxes().size()); ++k)
+      addToOverlappedTiles(movers.boxes()[k], k, T_camera_world, tile_movers_);
   }
 
   RenderedRgbd render() const {
     const int width = camera_.width(), height = camera_.height();
     RenderedRgbd view{cv::Mat(height, width, CV_8UC3), cv::Mat(height, width, CV_32FC1),
-                      cv::Mat(height, width, CV_32FC1)};
-    std::vector<int> faces(static_cast<std::size_t>(width) * height);
+                      cv::Mat(height, width, CV_32FC1), cv::Mat(height, width, CV_8UC1)};
+    std::vector<int> surfaces(static_cast<std::size_t>(width) * height);
     for (int v = 0; v < height; ++v) {
       auto* colour = view.colour.ptr<cv::Vec3b>(v);
       auto* depth = view.depth.ptr<float>(v);
       auto* cosine = view.incidence_cosine.ptr<float>(v);
+      auto* mover = view.mover.ptr<uchar>(v);
       for (int u = 0; u < width; ++u) {
-        const Eigen::Vector3d direction = rayDirection(u, v);
-        const SurfaceHit hit = scene_.intersect(origin_, direction, candidates(u, v));
-        const double incidence = std::abs(hit.normal.dot(direction)) / direction.norm();
+        const RaySample sample = cast(rayDirection(u, v), u, v, 1.0);
         // The ray's z component in the camera frame is 1, so the ray parameter is the depth.
-        depth[u] = static_cast<float>(hit.t);
-        cosine[u] = static_cast<float>(incidence);
-        colour[u] = toPixel(scene_.colour(hit, footprint(hit.t, incidence)));
-        faces[static_cast<std::size_t>(v) * width + u] = hit.face;
+        depth[u] = static_cast<float>(sample.t);
+        cosine[u] = static_cast<float>(sample.incidence);
+        colour[u] = toPixel(sample.colour);
+        mover[u] = static_cast<uchar>(sample.mover + 1);
+        surfaces[static_cast<std::size_t>(v) * width + u] = sample.surface;
       }
     }
     for (int v = 0; v < height; ++v) {
       auto* colour = view.colour.ptr<cv::Vec3b>(v);
       for (int u = 0; u < width; ++u) {
-        const int face = faces[static_cast<std::size_t>(v) * width + u];
+        const int surface = surfaces[static_cast<std::size_t>(v) * width + u];
         const auto differs = [&](int du, int dv) {
           const int nu = u + du, nv = v + dv;
           return nu >= 0 && nv >= 0 && nu < width && nv < height &&
-                 faces[static_cast<std::size_t>(nv) * width + nu] != face;
+                 surfaces[static_cast<std::size_t>(nv) * width + nu] != surface;
         };
         if (differs(-1, 0) || differs(1, 0) || differs(0, -1) || differs(0, 1)) colour[u] = supersample(u, v);
       }
@@ -79,9 +89,8 @@ class ViewRenderer {
  private:
   // Conservative: the projected corners' bounding box (plus a pixel) contains the object's image when all
   // corners are in front of the camera; an object straddling the camera plane may appear anywhere.
-  void addToOverlappedTiles(int box_index, const SE3& T_world_camera) {
-    const SceneBox& box = scene_.boxes()[box_index];
-    const SE3 T_camera_world = T_world_camera.inverse();
+  void addToOverlappedTiles(const SceneBox& box, int box_index, const SE3& T_camera_world,
+                            std::vector<std::vector<int>>& tiles) {
     const double c = std::cos(box.yaw), s = std::sin(box.yaw);
     double u_min = std::numeric_limits<double>::infinity(), v_min = u_min, u_max = -u_min, v_max = -u_min;
     int in_front = 0;
@@ -106,7 +115,7 @@ class ViewRenderer {
     }
     if (in_front == 0) return;
     const int last_tile_x = tiles_x_ - 1;
-    const int last_tile_y = static_cast<int>(tile_boxes_.size()) / tiles_x_ - 1;
+    const int last_tile_y = static_cast<int>(tiles.size()) / tiles_x_ - 1;
     int x0 = 0, x1 = last_tile_x, y0 = 0, y1 = last_tile_y;
     if (!straddles) {
       if (u_max < -1 || v_max < -1 || u_min > camera_.width() || v_min > camera_.height()) return;
@@ -117,11 +126,35 @@ class ViewRenderer {
     }
     for (int ty = y0; ty <= y1; ++ty)
       for (int tx = x0; tx <= x1; ++tx)
-        tile_boxes_[static_cast<std::size_t>(ty) * tiles_x_ + tx].push_back(box_index);
+        tiles[static_cast<std::size_t>(ty) * tiles_x_ + tx].push_back(box_index);
   }
 
-  std::span<const int> candidates(int u, int v) const {
-    return tile_boxes_[static_cast<std::size_t>(v / kTileSize) * tiles_x_ + u / kTileSize];
+  std::size_t tileOf(int u, int v) const {
+    return static_cast<std::size_t>(v / kTileSize) * tiles_x_ + u / kTileSize;
+  }
+
+  // What one ray through pixel (u, v) sees: the nearest of the room's surfaces and the movers. Surfaces are
+  // numbered for the silhouette test, room faces from 0 and mover faces from -1 down.
+  struct RaySample {
+    double t = 0;
+    double incidence = 0;
+    cv::Vec3f colour;
+    int surface = 0;
+    int mover = -1;
+  };
+
+  RaySample cast(const Eigen::Vector3d& direction, int u, int v, double footprint_scale) const {
+    const std::size_t tile = tileOf(u, v);
+    const SurfaceHit hit = scene_.intersect(origin_, direction, tile_boxes_[tile]);
+    MoverHit mover;
+    if (movers_.intersect(origin_, direction, tile_movers_[tile], hit.t, mover)) {
+      const double incidence = std::abs(mover.normal.dot(direction)) / direction.norm();
+      return {mover.t, incidence, movers_.colour(mover, footprint_scale * footprint(mover.t, incidence)),
+              -1 - (6 * mover.mover + mover.face), mover.mover};
+    }
+    const double incidence = std::abs(hit.normal.dot(direction)) / direction.norm();
+    return {hit.t, incidence, scene_.colour(hit, footprint_scale * footprint(hit.t, incidence)), hit.face,
+            -1};
   }
 
   Eigen::Vector3d rayDirection(double u, double v) const {
@@ -138,41 +171,40 @@ class ViewRenderer {
   cv::Vec3b supersample(int u, int v) const {
     static constexpr double kOffsets[4][2] = {{-0.25, -0.25}, {0.25, -0.25}, {-0.25, 0.25}, {0.25, 0.25}};
     cv::Vec3f sum(0, 0, 0);
-    for (const auto& offset : kOffsets) {
-      const Eigen::Vector3d direction = rayDirection(u + offset[0], v + offset[1]);
-      const SurfaceHit hit = scene_.intersect(origin_, direction, candidates(u, v));
-      const double incidence = std::abs(hit.normal.dot(direction)) / direction.norm();
-      sum += scene_.colour(hit, 0.5 * footprint(hit.t, incidence));
-    }
+    for (const auto& offset : kOffsets)
+      sum += cast(rayDirection(u + offset[0], v + offset[1]), u, v, 0.5).colour;
     return toPixel(sum * 0.25f);
   }
 
   const TexturedRoomScene& scene_;
+  const MoverSnapshot& movers_;
   const PinholeCamera& camera_;
   Eigen::Matrix3d rotation_;
   Eigen::Vector3d origin_;
   int tiles_x_ = 0;
-  std::vector<std::vector<int>> tile_boxes_;
+  std::vector<std::vector<int>> tile_boxes_;   // the room's objects whose image bounds overlap each tile
+  std::vector<std::vector<int>> tile_movers_;  // and the movers'
 };
 
-cv::Mat renderGrey(const TexturedRoomScene& scene, const PinholeCamera& camera, const SE3& T_world_camera) {
+cv::Mat toGrey(const cv::Mat& colour) {
   cv::Mat grey;
-  cv::cvtColor(ViewRenderer(scene, camera, T_world_camera).render().colour, grey, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(colour, grey, cv::COLOR_BGR2GRAY);
   return grey;
 }
 
 }  // namespace
 
 RenderedRgbd renderRgbd(const TexturedRoomScene& scene, const PinholeCamera& camera,
-                        const SE3& T_world_camera) {
-  return ViewRenderer(scene, camera, T_world_camera).render();
+                        const SE3& T_world_camera, const MoverSnapshot& movers) {
+  return ViewRenderer(scene, movers, camera, T_world_camera).render();
 }
 
 RenderedStereo renderStereo(const TexturedRoomScene& scene, const StereoCamera& camera,
-                            const SE3& T_world_left) {
+                            const SE3& T_world_left, const MoverSnapshot& movers) {
   const SE3 T_left_right(Eigen::Quaterniond::Identity(), Eigen::Vector3d(camera.baseline, 0.0, 0.0));
-  return {renderGrey(scene, camera.camera, T_world_left),
-          renderGrey(scene, camera.camera, T_world_left * T_left_right)};
+  const RenderedRgbd left = ViewRenderer(scene, movers, camera.camera, T_world_left).render();
+  const RenderedRgbd right = ViewRenderer(scene, movers, camera.camera, T_world_left * T_left_right).render();
+  return {toGrey(left.colour), toGrey(right.colour), left.mover, right.mover};
 }
 
 }  // namespace modslam::synthetic

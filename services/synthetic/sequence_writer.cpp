@@ -145,6 +145,47 @@ std::string euRoCGroundTruth(const Trajectory& trajectory) {
   return csv.str();
 }
 
+double moverCoverage(const cv::Mat& mover_mask) {
+  return static_cast<double>(cv::countNonZero(mover_mask)) / static_cast<double>(mover_mask.total());
+}
+
+// movers.txt: the movers' ground truth, in the units and quaternion order of groundtruth.txt.
+std::string moverTrajectories(const Trajectory& trajectory, const WalkingMovers& movers) {
+  std::ostringstream text;
+  text << "# walking movers: pose of each mover's box centre (x along its walking direction, z up) and the\n"
+          "# box's full size along those axes, per frame\n"
+          "# timestamp id tx ty tz qx qy qz qw length width height\n"
+       << std::fixed;
+  for (const StampedPose& pose : trajectory) {
+    for (int k = 0; k < movers.count(); ++k) {
+      const SE3 T_world_mover = movers.pose(k, pose.stamp);
+      const Eigen::Vector3d size = 2.0 * movers.box(k, pose.stamp).half_size;
+      text << std::setprecision(6) << pose.stamp << ' ' << k << std::setprecision(9);
+      for (const double x : T_world_mover.toTum())
+        text << ' ' << x;
+      text << std::setprecision(6) << ' ' << size.x() << ' ' << size.y() << ' ' << size.z() << '\n';
+    }
+  }
+  return text.str();
+}
+
+// mover_coverage.txt: how much of each (left) image the movers hide.
+std::string coverageText(const Trajectory& trajectory, const std::vector<double>& coverage) {
+  std::ostringstream text;
+  text << "# fraction of the image's pixels that show a walking mover (the left image for stereo)\n"
+          "# timestamp fraction\n"
+       << std::fixed;
+  for (std::size_t i = 0; i < trajectory.size(); ++i)
+    text << std::setprecision(6) << trajectory[i].stamp << ' ' << coverage[i] << '\n';
+  return text.str();
+}
+
+void writeMoverFiles(const fs::path& directory, const Trajectory& trajectory, const WalkingMovers& movers,
+                     const std::vector<double>& coverage) {
+  writeText(directory / "movers.txt", moverTrajectories(trajectory, movers));
+  writeText(directory / "mover_coverage.txt", coverageText(trajectory, coverage));
+}
+
 }  // namespace
 
 std::string tumStampName(double stamp) {
@@ -157,14 +198,18 @@ std::int64_t euRoCStampNanoseconds(double stamp) {
   return std::llround(stamp * 1e9);
 }
 
-void writeRgbdSequence(const fs::path& directory, const TexturedRoomScene& scene,
-                       const Trajectory& trajectory, const RgbdCamera& camera,
-                       const SequenceOptions& options) {
+std::vector<double> writeRgbdSequence(const fs::path& directory, const TexturedRoomScene& scene,
+                                      const Trajectory& trajectory, const RgbdCamera& camera,
+                                      const SequenceOptions& options, const WalkingMovers& movers) {
   checkOptions(trajectory, options);
+  const bool with_movers = movers.count() > 0;
   fs::create_directories(directory / "rgb");
   fs::create_directories(directory / "depth");
+  if (with_movers) fs::create_directories(directory / "mask");
+  std::vector<double> coverage(trajectory.size(), 0.0);
   forEachFrame(trajectory.size(), options.threads, [&](std::size_t i) {
-    RenderedRgbd view = renderRgbd(scene, camera.camera, trajectory[i].T_world_camera);
+    RenderedRgbd view =
+        renderRgbd(scene, camera.camera, trajectory[i].T_world_camera, movers.at(trajectory[i].stamp));
     cv::RNG colour_rng = noiseRng(options, i, kColourNoise);
     cv::RNG depth_rng = noiseRng(options, i, kDepthNoise);
     addPixelNoise(view.colour, options.noise_level, colour_rng);
@@ -173,6 +218,10 @@ void writeRgbdSequence(const fs::path& directory, const TexturedRoomScene& scene
     const std::string name = tumStampName(trajectory[i].stamp) + ".png";
     writeImage(directory / "rgb" / name, view.colour);
     writeImage(directory / "depth" / name, depth);
+    if (with_movers) {
+      writeImage(directory / "mask" / name, view.mover);
+      coverage[i] = moverCoverage(view.mover);
+    }
   });
 
   std::string rgb = "# color images\n# file: 'modslam_synth'\n# timestamp filename\n";
@@ -189,11 +238,13 @@ void writeRgbdSequence(const fs::path& directory, const TexturedRoomScene& scene
   writeText(directory / "associations.txt", associations);
   writeTumTrajectory(trajectory, directory / "groundtruth.txt");
   saveCalibration(camera, directory / "calibration.yaml");
+  if (with_movers) writeMoverFiles(directory, trajectory, movers, coverage);
+  return coverage;
 }
 
-void writeStereoSequence(const fs::path& directory, const TexturedRoomScene& scene,
-                         const Trajectory& trajectory, const StereoCalibration& calibration,
-                         const SequenceOptions& options) {
+std::vector<double> writeStereoSequence(const fs::path& directory, const TexturedRoomScene& scene,
+                                        const Trajectory& trajectory, const StereoCalibration& calibration,
+                                        const SequenceOptions& options, const WalkingMovers& movers) {
   checkOptions(trajectory, options);
   if (trajectory.size() < 2)
     throw std::invalid_argument("a stereo sequence needs at least two frames (its rate)");
@@ -209,8 +260,15 @@ void writeStereoSequence(const fs::path& directory, const TexturedRoomScene& sce
   fs::create_directories(mav0 / "cam0" / "data");
   fs::create_directories(mav0 / "cam1" / "data");
   fs::create_directories(mav0 / "state_groundtruth_estimate0");
+  const bool with_movers = movers.count() > 0;
+  if (with_movers) {
+    fs::create_directories(mav0 / "cam0" / "mask");
+    fs::create_directories(mav0 / "cam1" / "mask");
+  }
+  std::vector<double> coverage(trajectory.size(), 0.0);
   forEachFrame(trajectory.size(), options.threads, [&](std::size_t i) {
-    RenderedStereo pair = renderStereo(scene, camera, trajectory[i].T_world_camera);
+    RenderedStereo pair =
+        renderStereo(scene, camera, trajectory[i].T_world_camera, movers.at(trajectory[i].stamp));
     cv::RNG left_rng = noiseRng(options, i, kLeftNoise);
     cv::RNG right_rng = noiseRng(options, i, kRightNoise);
     addPixelNoise(pair.left, options.noise_level, left_rng);
@@ -218,6 +276,11 @@ void writeStereoSequence(const fs::path& directory, const TexturedRoomScene& sce
     const std::string name = std::to_string(euRoCStampNanoseconds(trajectory[i].stamp)) + ".png";
     writeImage(mav0 / "cam0" / "data" / name, pair.left);
     writeImage(mav0 / "cam1" / "data" / name, pair.right);
+    if (with_movers) {
+      writeImage(mav0 / "cam0" / "mask" / name, pair.left_mover);
+      writeImage(mav0 / "cam1" / "mask" / name, pair.right_mover);
+      coverage[i] = moverCoverage(pair.left_mover);
+    }
   });
 
   std::string index = "#timestamp [ns],filename\n";
@@ -236,6 +299,8 @@ void writeStereoSequence(const fs::path& directory, const TexturedRoomScene& sce
   writeText(mav0 / "state_groundtruth_estimate0" / "data.csv", euRoCGroundTruth(trajectory));
   writeTumTrajectory(trajectory, directory / "groundtruth.txt");
   saveCalibration(calibration, directory / "calibration.yaml");
+  if (with_movers) writeMoverFiles(directory, trajectory, movers, coverage);
+  return coverage;
 }
 
 }  // namespace modslam::synthetic

@@ -12,9 +12,6 @@ namespace modslam::synthetic {
 
 namespace {
 
-// The two in-face axes (texture s, t) of a face whose normal is along `axis`.
-constexpr int kFaceAxes[3][2] = {{1, 2}, {0, 2}, {0, 1}};
-
 // Fixed Lambertian shading from a light above and to the side, baked into each face's texture: adjacent faces
 // of a box then differ in brightness (as they would under room lighting) while any world point keeps one
 // colour whatever the viewpoint. The range is kept narrow so that no face loses the contrast ORB needs.
@@ -41,10 +38,6 @@ std::vector<SceneBox> roomLayout() {
   };
 }
 
-Eigen::Vector3d rotateYaw(const Eigen::Vector3d& v, double cos_yaw, double sin_yaw) {
-  return {cos_yaw * v.x() - sin_yaw * v.y(), sin_yaw * v.x() + cos_yaw * v.y(), v.z()};
-}
-
 }  // namespace
 
 TexturedRoomScene::TexturedRoomScene(std::uint64_t seed)
@@ -65,8 +58,7 @@ TexturedRoomScene::TexturedRoomScene(std::uint64_t seed)
       for (int side = 0; side < 2; ++side) {
         Face face;
         face.extent = {2.0 * box.half_size[kFaceAxes[axis][0]], 2.0 * box.half_size[kFaceAxes[axis][1]]};
-        face.normal = rotateYaw(Eigen::Vector3d::Unit(axis) * (side == 0 ? -1.0 : 1.0),
-                                yaw_cos_sin_.back().x(), yaw_cos_sin_.back().y());
+        face.normal = boxFaceNormal(2 * axis + side, yaw_cos_sin_.back().x(), yaw_cos_sin_.back().y());
         faces_.push_back(std::move(face));
       }
     }
@@ -116,52 +108,26 @@ SurfaceHit TexturedRoomScene::intersect(const Eigen::Vector3d& origin, const Eig
     }
   }
 
-  // Slab test in each box's own frame; the entry face is the axis whose slab is entered last.
-  Eigen::Vector3d best_local_point;
+  BoxEntry best_entry;
   for (const int k : candidate_boxes) {
-    const SceneBox& box = boxes_[k];
-    const double c = yaw_cos_sin_[k].x(), s = yaw_cos_sin_[k].y();
-    const Eigen::Vector3d o = rotateYaw(origin - box.centre, c, -s);
-    const Eigen::Vector3d d = rotateYaw(direction, c, -s);
-    double t_near = -std::numeric_limits<double>::infinity();
-    double t_far = std::numeric_limits<double>::infinity();
-    int near_axis = 0;
-    bool miss = false;
-    for (int axis = 0; axis < 3 && !miss; ++axis) {
-      const double h = box.half_size[axis];
-      if (d[axis] == 0) {
-        miss = std::abs(o[axis]) > h;
-        continue;
-      }
-      const double inv = 1.0 / d[axis];
-      double t0 = (-h - o[axis]) * inv, t1 = (h - o[axis]) * inv;
-      if (t0 > t1) std::swap(t0, t1);
-      if (t0 > t_near) {
-        t_near = t0;
-        near_axis = axis;
-      }
-      t_far = std::min(t_far, t1);
-      miss = t_near > t_far;
-    }
-    if (miss || !(t_near > 0) || t_near >= best_t) continue;
-    best_t = t_near;
+    BoxEntry entry;
+    if (!enterBox(boxes_[k], yaw_cos_sin_[k].x(), yaw_cos_sin_[k].y(), origin, direction, best_t, entry))
+      continue;
+    best_t = entry.t;
     best_box = k;
-    best_axis = near_axis;
-    best_side = d[near_axis] > 0 ? 0 : 1;
-    best_local_point = o + t_near * d;
+    best_entry = entry;
   }
 
   SurfaceHit hit;
   hit.t = best_t;
-  const int s_axis = kFaceAxes[best_axis][0], t_axis = kFaceAxes[best_axis][1];
   if (best_box < 0) {
+    const int s_axis = kFaceAxes[best_axis][0], t_axis = kFaceAxes[best_axis][1];
     const Eigen::Vector3d point = origin + best_t * direction;
     hit.face = 2 * best_axis + best_side;
     hit.surface = {point[s_axis] - room_min_[s_axis], point[t_axis] - room_min_[t_axis]};
   } else {
-    const Eigen::Vector3d& h = boxes_[best_box].half_size;
-    hit.face = 6 + 6 * best_box + 2 * best_axis + best_side;
-    hit.surface = {best_local_point[s_axis] + h[s_axis], best_local_point[t_axis] + h[t_axis]};
+    hit.face = 6 + 6 * best_box + best_entry.face();
+    hit.surface = best_entry.surface(boxes_[best_box].half_size);
   }
   hit.normal = faces_[hit.face].normal;
   return hit;
@@ -174,12 +140,8 @@ cv::Vec3f TexturedRoomScene::colour(const SurfaceHit& hit, double footprint) con
 double TexturedRoomScene::clearance(const Eigen::Vector3d& point) const {
   double distance = std::min((point - room_min_).minCoeff(), (room_max_ - point).minCoeff());
   for (std::size_t k = 0; k < boxes_.size(); ++k) {
-    const Eigen::Vector3d local =
-        rotateYaw(point - boxes_[k].centre, yaw_cos_sin_[k].x(), -yaw_cos_sin_[k].y()).cwiseAbs() -
-        boxes_[k].half_size;
-    const double outside = local.cwiseMax(0.0).norm();
-    const double inside = std::min(local.maxCoeff(), 0.0);
-    distance = std::min(distance, outside + inside);
+    distance =
+        std::min(distance, boxSignedDistance(boxes_[k], yaw_cos_sin_[k].x(), yaw_cos_sin_[k].y(), point));
   }
   return distance;
 }

@@ -12,16 +12,10 @@
 
 #include <Eigen/Core>
 
+#include "services/synthetic/scene_box.hpp"
 #include "services/synthetic/surface_texture.hpp"
 
 namespace modslam::synthetic {
-
-// An object: a box rotated by `yaw` about the world z axis.
-struct SceneBox {
-  Eigen::Vector3d centre;
-  Eigen::Vector3d half_size;
-  double yaw = 0;
-};
 
 // Nearest surface along a ray origin + t * direction.
 struct SurfaceHit {

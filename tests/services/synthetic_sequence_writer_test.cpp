@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +16,7 @@
 #include "services/synthetic/sequence_writer.hpp"
 #include "services/synthetic/synthetic_sensor.hpp"
 #include "services/synthetic/synthetic_trajectory.hpp"
+#include "services/synthetic/walking_movers.hpp"
 
 namespace modslam::synthetic {
 namespace {
@@ -208,6 +210,104 @@ TEST_F(SyntheticSequenceWriter, WritesTheEuRoCStereoLayout) {
   const auto& stereo = std::get<StereoCalibration>(calibration);
   EXPECT_TRUE(stereo.rectified);
   EXPECT_NEAR(rectifiedStereoCamera(stereo).baseline, 0.11, 1e-12);
+}
+
+TEST_F(SyntheticSequenceWriter, RecordsTheMoversGroundTruthCoverageAndMasks) {
+  const Trajectory loop = makeSyntheticTrajectory(TrajectoryKind::kLoop, 600, 30.0);
+  const WalkingMovers movers(scene(), loop, syntheticRgbdCamera().camera, {3, 1});
+  // Three frames around the one where mover 0 is nearest the middle of the view, at a quarter of the
+  // resolution (same field of view).
+  std::size_t middle = 1;
+  double best = 1e9;
+  for (std::size_t i = 1; i + 1 < loop.size(); ++i) {
+    const Eigen::Vector3d p = loop[i].T_world_camera.inverse() * movers.box(0, loop[i].stamp).centre;
+    if (p.z() > 0.5 && std::abs(p.x() / p.z()) < best) best = std::abs(p.x() / p.z()), middle = i;
+  }
+  const Trajectory frames(loop.begin() + static_cast<long>(middle) - 1,
+                          loop.begin() + static_cast<long>(middle) + 2);
+  const RgbdCamera camera{PinholeCamera(160, 120, 525.0 / 4, 525.0 / 4, 79.5, 59.5), 5000.0, 0.08};
+  const std::vector<double> coverage =
+      writeRgbdSequence(directory_, scene(), frames, camera, SequenceOptions{1.0, 1, 2}, movers);
+  ASSERT_EQ(coverage.size(), 3u);
+
+  EXPECT_EQ(lines(directory_ / "movers.txt")[2], "# timestamp id tx ty tz qx qy qz qw length width height");
+  const auto poses = dataLines(directory_ / "movers.txt");
+  ASSERT_EQ(poses.size(), 9u);
+  for (std::size_t row = 0; row < poses.size(); ++row) {
+    const auto field = fields(poses[row]);
+    ASSERT_EQ(field.size(), 12u) << poses[row];
+    const std::size_t i = row / 3;
+    const int k = static_cast<int>(row % 3);
+    EXPECT_EQ(field[0], tumStampName(frames[i].stamp));
+    EXPECT_EQ(field[1], std::to_string(k));
+    const auto tum = movers.pose(k, frames[i].stamp).toTum();
+    for (int j = 0; j < 7; ++j)
+      EXPECT_NEAR(std::stod(field[2 + j]), tum[j], 1e-8) << poses[row];
+    const Eigen::Vector3d size = 2.0 * movers.box(k, frames[i].stamp).half_size;
+    for (int j = 0; j < 3; ++j)
+      EXPECT_NEAR(std::stod(field[9 + j]), size[j], 1e-6) << poses[row];
+  }
+
+  const auto fractions = dataLines(directory_ / "mover_coverage.txt");
+  ASSERT_EQ(fractions.size(), 3u);
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const std::string stamp = tumStampName(frames[i].stamp);
+    const auto field = fields(fractions[i]);
+    ASSERT_EQ(field.size(), 2u);
+    EXPECT_EQ(field[0], stamp);
+    EXPECT_NEAR(std::stod(field[1]), coverage[i], 1e-6);
+    const cv::Mat mask = cv::imread((directory_ / "mask" / (stamp + ".png")).string(), cv::IMREAD_UNCHANGED);
+    ASSERT_EQ(mask.type(), CV_8UC1) << stamp;
+    const RenderedRgbd exact =
+        renderRgbd(scene(), camera.camera, frames[i].T_world_camera, movers.at(frames[i].stamp));
+    EXPECT_EQ(cv::norm(mask, exact.mover, cv::NORM_INF), 0.0) << stamp;
+    EXPECT_NEAR(coverage[i], static_cast<double>(cv::countNonZero(mask)) / mask.total(), 1e-12);
+    EXPECT_GT(coverage[i], 0.2) << stamp;
+
+    // The movers' depth goes through the same sensor model as the room's.
+    const cv::Mat stored =
+        cv::imread((directory_ / "depth" / (stamp + ".png")).string(), cv::IMREAD_UNCHANGED);
+    ASSERT_EQ(stored.type(), CV_16UC1);
+    int measured = 0;
+    for (int v = 0; v < mask.rows; ++v) {
+      for (int u = 0; u < mask.cols; ++u) {
+        if (mask.at<uchar>(v, u) == 0) continue;
+        const double z = exact.depth.at<float>(v, u);
+        const std::uint16_t units = stored.at<std::uint16_t>(v, u);
+        ASSERT_EQ(units != 0, exact.incidence_cosine.at<float>(v, u) >= kMinIncidenceCosine)
+            << "pixel " << u << "," << v;
+        if (units == 0) continue;
+        ASSERT_LT(std::abs(units / camera.depth_scale - z),
+                  6.0 * depthNoiseSigma(z, 1.0) + 0.5 / camera.depth_scale);
+        ++measured;
+      }
+    }
+    EXPECT_GT(measured, cv::countNonZero(mask) / 2);
+  }
+}
+
+TEST_F(SyntheticSequenceWriter, WritesMoverFilesOnlyWithMovers) {
+  const Trajectory loop = makeSyntheticTrajectory(TrajectoryKind::kLoop, 600, 30.0);
+  const Trajectory frames(loop.begin(), loop.begin() + 2);
+  const RgbdCamera camera{PinholeCamera(160, 120, 525.0 / 4, 525.0 / 4, 79.5, 59.5), 5000.0, 0.08};
+  const std::vector<double> none = writeRgbdSequence(directory_, scene(), frames, camera, SequenceOptions{});
+  EXPECT_EQ(none, std::vector<double>(2, 0.0));
+  for (const char* name : {"mask", "movers.txt", "mover_coverage.txt"})
+    EXPECT_FALSE(fs::exists(directory_ / name)) << name;
+
+  const WalkingMovers movers(scene(), loop, syntheticRgbdCamera().camera, {1, 1});
+  const fs::path stereo = directory_ / "stereo";
+  writeStereoSequence(stereo, scene(), frames, syntheticStereoCalibration(), SequenceOptions{}, movers);
+  for (const char* camera_name : {"cam0", "cam1"}) {
+    for (const char* image : {"0.png", "33333333.png"}) {
+      const cv::Mat mask =
+          cv::imread((stereo / "mav0" / camera_name / "mask" / image).string(), cv::IMREAD_UNCHANGED);
+      EXPECT_EQ(mask.type(), CV_8UC1) << camera_name << "/" << image;
+      EXPECT_EQ(mask.size(), cv::Size(640, 480));
+    }
+  }
+  EXPECT_EQ(dataLines(stereo / "movers.txt").size(), 2u);
+  EXPECT_EQ(dataLines(stereo / "mover_coverage.txt").size(), 2u);
 }
 
 TEST_F(SyntheticSequenceWriter, RejectsUnusableInput) {
