@@ -315,7 +315,7 @@ WalkingMovers::WalkingMovers(const TexturedRoomScene& scene, const Trajectory& c
     if (!placed)
       throw std::runtime_error("cannot plan a path for mover " + std::to_string(k) + " of " +
                                std::to_string(options.count) +
-                               " around this camera trajectory (fewer movers may fit)");
+                               " around this camera trajectory (try fewer movers or another mover seed)");
     paths_.push_back(mover);
   }
 

@@ -4,20 +4,22 @@
 // so that they really pass in front of the camera.
 //
 // Planning. Inputs: the room, the camera trajectory (T_world_camera) and the intrinsics it is rendered with.
-// Mover k crosses the camera's line of sight at an evenly spaced time t_k, walking across it at the distance
-// where it then covers a target fraction of the image (mover 0: options.peak_coverage; the others a random
-// smaller fraction). Its line runs both ways from that point as far as the mover keeps clear of the walls,
-// the fixed objects and every camera position of the whole trajectory (so the clearance holds whenever it
-// walks there); it walks to one end, turns round on the spot, walks back, and so on for the whole sequence.
-// A path is redrawn (time, side, speed, distance) when the mover would touch another mover or the movers
-// together would cover more than options.max_coverage of some frame, coverage being estimated with a coarse
-// grid of rays. Everything derives from options.seed: the same seed and trajectory give the same movers.
+// Mover k crosses the camera's view near an evenly spaced time t_k (the middle of the k-th of count equal
+// shares of the sequence, anywhere in that share on retries), walking across the line of sight at the
+// distance where it then covers a target fraction of the image (mover 0: options.peak_coverage; the others a
+// random smaller fraction), or as close to that distance as the furniture allows. Its line runs both ways
+// from there, 0.8 to 2.5 m, as far as it keeps clear of the walls and the fixed objects; it walks to one end,
+// turns round on the spot, walks back, and so on for the whole sequence. A crossing is redrawn (time, side,
+// angle, distance) or given another speed when the mover would ever come closer than
+// options.camera_clearance to the camera, touch another mover, or make the movers cover more than
+// options.max_coverage of some frame, coverage being estimated with a coarse grid of rays. Everything derives
+// from options.seed: the same seed and trajectory give the same movers.
 //
 // Outputs: each mover's box and pose at any time, and MoverSnapshot, the movers frozen at one instant, which
 // the renderer intersects with the pixel rays.
 //
-// The planner works with what it can check cheaply; a trajectory with little free space ahead of the camera
-// (or one that never moves, like `shake`) fits fewer movers, and asking for more fails with a clear error.
+// A trajectory with little free space ahead of the camera (or one that never moves, like `shake`) fits fewer
+// movers; asking for more fails with an error naming the mover that did not fit.
 #pragma once
 
 #include <cstdint>

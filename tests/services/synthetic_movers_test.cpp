@@ -126,7 +126,7 @@ TEST(SyntheticMovers, AppearInBothStereoImagesAtTheSameInstant) {
     EXPECT_EQ(cv::norm(mask, view.mover, cv::NORM_INF), 0.0);
     EXPECT_GT(coverage(mask), 0.02);
   }
-  // The mover is nearer than the room behind it, so it shifts more between the images than the room does.
+  // Seen from the two ends of the baseline the mover lands on different pixels.
   EXPECT_GT(cv::norm(pair.left_mover, pair.right_mover, cv::NORM_L1), 0.0);
 }
 
