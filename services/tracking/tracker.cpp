@@ -521,9 +521,7 @@ void Tracker::decideKeyframe(FrameState& frame, TrackingResult& result, int inli
 }
 
 void Tracker::initialise(FrameState& frame, TrackingResult& result) {
-  int with_depth = 0;
-  for (FeatureIndex i = 0; i < frame.features->size(); ++i)
-    with_depth += frame.features->hasDepth(i);
+  const int with_depth = result.depth_features;
   if (with_depth < settings_.min_initial_depth_features) {
     result.reason = "waiting for a frame with " + std::to_string(settings_.min_initial_depth_features) +
                     " features with depth (this one has " + std::to_string(with_depth) + ")";
@@ -628,20 +626,18 @@ TrackingResult Tracker::trackFrame(TracedFrame traced) {
     return result;
   }
   result.features = static_cast<int>(frame.features->size());
+  for (FeatureIndex i = 0; i < frame.features->size(); ++i)
+    result.depth_features += frame.features->hasDepth(i);
   if (state_ != TrackingState::kNotInitialised && result.features < settings_.min_motion_matches) {
     declareLost(result, "only " + std::to_string(result.features) + " features (dark or texture-less image)");
     return result;
   }
-  if (state_ != TrackingState::kNotInitialised && !stereo_) {
-    int with_depth = 0;
-    for (FeatureIndex i = 0; i < frame.features->size(); ++i)
-      with_depth += frame.features->hasDepth(i);
-    // An RGB-D frame without depth is a sensor fault; tracking it monocularly would let keyframes without
-    // new landmarks into the map, so the frame is declared lost instead.
-    if (with_depth < settings_.min_frame_depth_features) {
-      declareLost(result, "only " + std::to_string(with_depth) + " features have valid depth");
-      return result;
-    }
+  // An RGB-D frame without depth is a sensor fault; tracking it monocularly would let keyframes without new
+  // landmarks into the map, so the frame is declared lost instead.
+  if (state_ != TrackingState::kNotInitialised && !stereo_ &&
+      result.depth_features < settings_.min_frame_depth_features) {
+    declareLost(result, "only " + std::to_string(result.depth_features) + " features have valid depth");
+    return result;
   }
   frame.grid = FeatureGrid(*frame.features, camera_.width(), camera_.height());
   frame.landmarks.assign(frame.features->size(), LandmarkId());

@@ -36,7 +36,8 @@ struct TrackingResult {
   std::string reason;           // why LOST, why a keyframe, or why the frame was rejected
   bool input_rejected = false;  // the frame itself was unusable (wrong size, type, kind)
   int features = 0;
-  int matches = 0;  // C2 matches after local-map tracking (before outlier rejection)
+  int depth_features = 0;  // of `features`: with a depth (RGB-D) or a stereo match
+  int matches = 0;         // C2 matches after local-map tracking (before outlier rejection)
   int inliers = 0;
   std::uint64_t map_version = 0;  // map snapshot the frame was tracked against
   // The keyframe the frame was tracked against and the frame's pose relative to it (tracked camera frame,
