@@ -160,6 +160,15 @@ bool LoopCloser::close(const KeyframeMap& map, const C6SampleSample& constraint,
   // Loop fusion: the loop side's landmarks projected into each corrected neighbourhood keyframe. A match is
   // the same point seen before the drift: the neighbourhood's landmark is replaced by the loop side's, or
   // the feature gains the observation; the pairs of keyframes it links become loop edges.
+  //
+  // Where the neighbourhood already reaches the loop side (the current keyframe's neighbours tracked the
+  // old landmarks for a while before the loop was detected, more so when loop closing lags behind on a busy
+  // machine and reads a later map version), some neighbourhood keyframes observe loop-side landmarks
+  // themselves. Those landmarks are not offered to such a keyframe
+  // (the fuser's input contract), and a link is only counted to a keyframe outside the neighbourhood: an
+  // edge is measured as corrected(from)^-1 * map(to), right only for a keyframe the feed-forward correction
+  // did not move. Without both, a landmark a keyframe observes, matched to another of its features (the
+  // same corner at a second octave), linked the keyframe to itself: a self edge, on which Ceres aborted.
   MapChange change;
   change.loop_correction = true;
   std::vector<SampleId> loop_side{constraint.to};
@@ -175,16 +184,21 @@ bool LoopCloser::close(const KeyframeMap& map, const C6SampleSample& constraint,
   std::map<std::pair<SampleId, SampleId>, int>
       links;  // (neighbourhood keyframe, loop-side keyframe) -> matches
   std::unordered_set<LandmarkId> replaced;
+  std::vector<ProjectionCandidate> unobserved;  // the candidates one target does not observe yet
   if (slots_.fuser)
     for (const SampleId k : neighbourhood) {
       const auto target = map.keyframe(k);
       if (!target) continue;
+      const std::unordered_set<LandmarkId> observed(target->landmarks->begin(), target->landmarks->end());
+      unobserved.clear();
+      for (const ProjectionCandidate& c : candidates)
+        if (!observed.count(c.landmark)) unobserved.push_back(c);
       LandmarkFusionInput input;
       input.features = target->sample.features.get();
       input.camera = &camera_.camera;
       input.bf = camera_.bf;
       input.T_world_camera = graph.corrected_poses.at(k);
-      input.candidates = &candidates;
+      input.candidates = &unobserved;
       for (const C2FeatureLandmark& m : slots_.fuser->match(input)) {
         const MapPoint* loop_point = map.points.find(m.landmark);
         if (!loop_point) continue;
@@ -192,14 +206,14 @@ bool LoopCloser::close(const KeyframeMap& map, const C6SampleSample& constraint,
         if (!existing.valid()) {
           change.added_observations.push_back({m.landmark, k, m.feature});
           ++report.observations_added;
-        } else if (existing != m.landmark && !gathered.count(existing) && replaced.insert(existing).second) {
+        } else if (!gathered.count(existing) && replaced.insert(existing).second) {
           change.fusions.push_back({m.landmark, existing});
           ++report.landmarks_fused;
         } else {
           continue;
         }
         for (const auto& observation : loop_point->observations)
-          ++links[{k, observation.sample}];
+          if (!in_neighbourhood.count(observation.sample)) ++links[{k, observation.sample}];
       }
     }
   report.fusion_ms = step.lapMs();
