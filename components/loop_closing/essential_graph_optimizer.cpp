@@ -10,6 +10,7 @@
 
 #include <ceres/ceres.h>
 
+#include "components/optimisation/input_checks.hpp"
 #include "components/optimisation/left_se3_manifold.hpp"
 #include "core/composition/component_registry.hpp"
 
@@ -118,19 +119,29 @@ MapEstimate EssentialGraphOptimizer::optimise(const EssentialGraphInput& input) 
                                   std::to_string(c.from.value) + " -> " + std::to_string(c.to.value) +
                                   " has no T_from_to");
 
-  // Vertices in id order, as T_world_camera blocks.
+  // Vertices in id order, as T_world_camera blocks. A keyframe whose map or start pose is not finite is none:
+  // Ceres fails the whole solve on one non-finite block, and every edge measured with its pose would be too.
+  SkippedInputs skipped;
   std::vector<const Keyframe*> keyframes;
+  std::vector<const SE3*> starts;
   keyframes.reserve(map.keyframes.size());
-  map.keyframes.forEach([&](const std::shared_ptr<const Keyframe>& k) { keyframes.push_back(k.get()); });
+  starts.reserve(map.keyframes.size());
+  map.keyframes.forEach([&](const std::shared_ptr<const Keyframe>& k) {
+    const auto corrected = input.corrected_poses.find(k->sample.id);
+    const SE3& start =
+        corrected != input.corrected_poses.end() ? corrected->second : k->sample.T_world_camera;
+    if (!isFinite(k->sample.T_world_camera) || !isFinite(start)) {
+      skipped.add([&] { return "keyframe " + std::to_string(k->sample.id.value) + ": pose not finite"; });
+      return;
+    }
+    keyframes.push_back(k.get());
+    starts.push_back(&start);
+  });
   std::unordered_map<SampleId, std::size_t> index;
   std::vector<double> poses(keyframes.size() * kPoseAmbientSize);
   for (std::size_t i = 0; i < keyframes.size(); ++i) {
-    const SampleId id = keyframes[i]->sample.id;
-    index.emplace(id, i);
-    const auto corrected = input.corrected_poses.find(id);
-    LeftSe3Manifold::toArray(
-        corrected != input.corrected_poses.end() ? corrected->second : keyframes[i]->sample.T_world_camera,
-        &poses[i * kPoseAmbientSize]);
+    index.emplace(keyframes[i]->sample.id, i);
+    LeftSe3Manifold::toArray(*starts[i], &poses[i * kPoseAmbientSize]);
   }
   const auto pose = [&](SampleId id) { return &poses[index.at(id) * kPoseAmbientSize]; };
 
@@ -152,23 +163,40 @@ MapEstimate EssentialGraphOptimizer::optimise(const EssentialGraphInput& input) 
   const auto addEdge = [&](SampleId from, SampleId to, const SE3& T_from_to) {
     problem.AddResidualBlock(new RelativePoseCost(T_from_to), nullptr, pose(from), pose(to));
   };
-  const auto addMapEdge = [&](const Keyframe& from, SampleId to) {
+  // An edge from a keyframe to itself would name its block twice in one residual: Ceres CHECK-fails on it.
+  const auto addMapEdge = [&](const Keyframe& from, SampleId to, const char* relation) {
+    if (to == from.sample.id) {
+      skipped.add([&] { return "keyframe " + std::to_string(to.value) + ": " + relation + " itself"; });
+      return;
+    }
     if (!index.count(to) || !linked.insert(unordered(from.sample.id, to)).second) return;
     addEdge(from.sample.id, to,
             from.sample.T_world_camera.inverse() * keyframes[index.at(to)]->sample.T_world_camera);
   };
   for (const C6SampleSample& c : input.loop_constraints) {
     if (!index.count(c.from) || !index.count(c.to)) continue;
+    const auto name = [&] {
+      return "loop constraint " + std::to_string(c.from.value) + " -> " + std::to_string(c.to.value);
+    };
+    if (c.from == c.to) {
+      skipped.add([&] { return name() + ": a self edge"; });
+      continue;
+    }
+    if (!isFinite(*c.T_from_to)) {
+      skipped.add([&] { return name() + ": T_from_to not finite"; });
+      continue;
+    }
     linked.insert(unordered(c.from, c.to));
     addEdge(c.from, c.to, *c.T_from_to);
   }
   for (const Keyframe* k : keyframes) {
-    if (k->parent.valid()) addMapEdge(*k, k->parent);
+    if (k->parent.valid()) addMapEdge(*k, k->parent, "the parent of");
     for (const CovisibleKeyframe& c : k->covisible)
-      if (c.shared_landmarks >= options_.min_covisibility_weight) addMapEdge(*k, c.id);
+      if (c.shared_landmarks >= options_.min_covisibility_weight) addMapEdge(*k, c.id, "covisible with");
   }
 
   MapEstimate result;
+  skipped.writeTo(result);
   if (problem.NumResidualBlocks() > 0) {
     for (std::size_t i = 0; i < keyframes.size(); ++i)
       if (problem.HasParameterBlock(&poses[i * kPoseAmbientSize]))

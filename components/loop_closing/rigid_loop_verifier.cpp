@@ -14,6 +14,7 @@
 #include <ceres/ceres.h>
 
 #include "components/features/orb_descriptor.hpp"
+#include "components/optimisation/input_checks.hpp"
 #include "components/optimisation/left_se3_manifold.hpp"
 #include "components/optimisation/stereo_reprojection.hpp"
 #include "core/composition/component_registry.hpp"
@@ -137,6 +138,12 @@ LandmarkPair landmarkPair(const C1FeatureFeature& match, const Keyframe& current
   pair.in_candidate.observed.head<2>() = candidate_features.keypoints[match.train].undistorted.cast<double>();
   pair.in_candidate.sqrt_information = inverseSigma(candidate_features, match.train);
   return pair;
+}
+
+bool isFinite(const LandmarkPair& pair) {
+  return pair.p_current.allFinite() && pair.p_candidate.allFinite() &&
+         pair.in_current.observed.head<2>().allFinite() && pair.in_candidate.observed.head<2>().allFinite() &&
+         std::isfinite(pair.in_current.sqrt_information) && std::isfinite(pair.in_candidate.sqrt_information);
 }
 
 std::size_t countInliers(const std::vector<LandmarkPair>& pairs, const Intrinsics& k, const SE3& T,
@@ -341,10 +348,20 @@ CorrespondenceSet<C6SampleSample> RigidLoopVerifier::match(const LoopVerificatio
              std::to_string(matches.size()) + " descriptor matches (< " + std::to_string(min_matches) + ")");
       continue;
     }
+    // A pair with a non-finite landmark, keypoint or keyframe pose is left out: it would make every RANSAC
+    // alignment drawing it and every evaluation of the refinement non-finite, so one bad landmark would
+    // refuse the candidate.
     std::vector<LandmarkPair> pairs;
     pairs.reserve(matches.size());
     for (const C1FeatureFeature& m : matches)
-      pairs.push_back(landmarkPair(m, *current, *candidate, map));
+      if (LandmarkPair pair = landmarkPair(m, *current, *candidate, map); isFinite(pair))
+        pairs.push_back(pair);
+    if (pairs.size() < min_matches) {
+      reject(id, std::to_string(matches.size()) + " descriptor matches, " +
+                     std::to_string(matches.size() - pairs.size()) + " of them with non-finite values (< " +
+                     std::to_string(min_matches) + " left)");
+      continue;
+    }
 
     const auto [T_ransac, ransac_inliers] = ransac(pairs, k, options_);
     if (ransac_inliers < min_matches) {

@@ -36,6 +36,10 @@
 //     the few dozen descriptor matches of step 3 alone: on the synthetic loop, corrections of 2-12 cm were
 //     applied to a map that was right within 2 mm.
 //
+// Invalid data never reaches Ceres or RANSAC: a matched pair with a non-finite landmark position, keypoint
+// or keyframe pose is left out (with fewer than min_matches left the candidate is refused, saying so), and
+// the final fit is the pose optimiser's, which leaves such matches out too.
+//
 // Defaults are ORB-SLAM2's: ratio 0.75 and the bound 50 (TH_LOW) of its loop matching, 20 matches to try the
 // solver, RANSAC with 300 iterations and 20 inliers, chi2 9.210 (99% for 2 dof, its Sim3Solver's bound), 20
 // inliers after optimisation and 40 after the projection search. Its loop search also takes every keyframe

@@ -9,6 +9,7 @@
 
 #include <ceres/ceres.h>
 
+#include "components/optimisation/input_checks.hpp"
 #include "components/optimisation/left_se3_manifold.hpp"
 #include "components/optimisation/stereo_reprojection.hpp"
 #include "core/composition/component_registry.hpp"
@@ -26,6 +27,7 @@ using Intrinsics = ReprojectionIntrinsics;
 struct Measurement : ReprojectionObservation {
   std::size_t keyframe = 0;  // indices into the input's keyframes and landmarks
   std::size_t landmark = 0;
+  bool used = false;                       // valid, with a usable keyframe and landmark: in the problem
   ceres::ResidualBlockId block = nullptr;  // null once dropped from the problem
 };
 
@@ -135,15 +137,6 @@ struct State {
   double* point(std::size_t i) { return points.data() + i * kPointSize; }
 };
 
-MapEstimate unchanged(const LocalBundleAdjustmentInput& input) {
-  MapEstimate result;
-  for (const auto& keyframe : input.keyframes)
-    if (!keyframe.fixed) result.sample_poses[keyframe.id] = keyframe.T_world_camera;
-  for (const auto& landmark : input.landmarks)
-    result.landmark_positions[landmark.id] = landmark.position_world;
-  return result;
-}
-
 }  // namespace
 
 struct LocalBundleAdjuster::Workspace {
@@ -183,6 +176,29 @@ MapEstimate LocalBundleAdjuster::optimise(const LocalBundleAdjustmentInput& inpu
 
   const Intrinsics intrinsics{input.camera.fx(), input.camera.fy(), input.camera.cx(), input.camera.cy(),
                               input.bf};
+  if (!std::isfinite(intrinsics.fx) || !std::isfinite(intrinsics.fy) || !std::isfinite(intrinsics.cx) ||
+      !std::isfinite(intrinsics.cy) || !std::isfinite(intrinsics.bf))
+    throw std::invalid_argument("the camera's intrinsics or bf are not finite");
+
+  // A keyframe or landmark with a non-finite value is left out with its observations (Ceres fails the whole
+  // solve on one non-finite block), and so is an observation with a non-finite measurement or a
+  // non-positive information (it fails every evaluation of its residual).
+  SkippedInputs skipped;
+  std::vector<bool> usable_keyframe(input.keyframes.size()), usable_landmark(input.landmarks.size());
+  for (std::size_t i = 0; i < input.keyframes.size(); ++i) {
+    usable_keyframe[i] = isFinite(input.keyframes[i].T_world_camera);
+    if (!usable_keyframe[i])
+      skipped.add(
+          [&] { return "keyframe " + std::to_string(input.keyframes[i].id.value) + ": pose not finite"; });
+  }
+  for (std::size_t i = 0; i < input.landmarks.size(); ++i) {
+    usable_landmark[i] = input.landmarks[i].position_world.allFinite();
+    if (!usable_landmark[i])
+      skipped.add([&] {
+        return "landmark " + std::to_string(input.landmarks[i].id.value) + ": position not finite";
+      });
+  }
+
   auto& ws = *workspace_;
   ws.measurements.resize(input.observations.size());
   std::size_t mono_count = 0, stereo_count = 0;
@@ -197,19 +213,43 @@ MapEstimate LocalBundleAdjuster::optimise(const LocalBundleAdjustmentInput& inpu
           std::to_string((keyframe == keyframe_index.end() ? o.keyframe.value : o.landmark.value)) +
           ", which is not in the window");
     Measurement& m = ws.measurements[i];
+    m.block = nullptr;
+    m.keyframe = keyframe->second;
+    m.landmark = landmark->second;
     // u_r is only predictable with a baseline; without one the observation still constrains (u, v).
     m.stereo = input.bf > 0 && o.right_u >= 0;
+    const bool measurement_valid =
+        o.pixel.allFinite() && (!m.stereo || std::isfinite(o.right_u)) && std::isfinite(o.inv_sigma2) &&
+        o.inv_sigma2 > 0 &&
+        (!m.stereo || (std::isfinite(o.disparity_inv_sigma2) && o.disparity_inv_sigma2 > 0));
+    if (!measurement_valid)
+      skipped.add([&] {
+        return "observation of landmark " + std::to_string(o.landmark.value) + " by keyframe " +
+               std::to_string(o.keyframe.value) + ": measurement not finite or information not positive";
+      });
+    m.used = measurement_valid && usable_keyframe[m.keyframe] && usable_landmark[m.landmark];
+    if (!m.used) continue;
     m.observed = Eigen::Vector3d(o.pixel.x(), o.pixel.y(), m.stereo ? o.right_u : 0.0);
     m.sqrt_information = std::sqrt(o.inv_sigma2);
     m.disparity_sqrt_information = std::sqrt(o.disparity_inv_sigma2);
-    m.keyframe = keyframe->second;
-    m.landmark = landmark->second;
     ++(m.stereo ? stereo_count : mono_count);
   }
 
+  // The input's values of what the problem may move, as left when nothing runs.
+  const auto unchanged = [&] {
+    MapEstimate result;
+    skipped.writeTo(result);
+    for (std::size_t i = 0; i < input.keyframes.size(); ++i)
+      if (!input.keyframes[i].fixed && usable_keyframe[i])
+        result.sample_poses[input.keyframes[i].id] = input.keyframes[i].T_world_camera;
+    for (std::size_t i = 0; i < input.landmarks.size(); ++i)
+      if (usable_landmark[i])
+        result.landmark_positions[input.landmarks[i].id] = input.landmarks[i].position_world;
+    return result;
+  };
   const bool abort_requested = input.abort && input.abort->load(std::memory_order_relaxed);
-  if (abort_requested || input.observations.empty()) {
-    MapEstimate result = unchanged(input);
+  if (abort_requested || mono_count + stereo_count == 0) {
+    MapEstimate result = unchanged();
     result.interrupted = abort_requested;
     // Nothing to fit is a fixed point; an abort before the start judged nothing.
     result.converged = !abort_requested;
@@ -235,7 +275,10 @@ MapEstimate LocalBundleAdjuster::optimise(const LocalBundleAdjustmentInput& inpu
   problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   // Dropping the first pass's outliers removes many residual blocks; without this each removal is linear.
   problem_options.enable_fast_removal = true;
-  // optimise() validated every id and builds each block once; Ceres's own checks cost 7% of a 7-Scenes BA.
+  // Ceres's own checks cost 7% of a 7-Scenes BA. What they would catch cannot happen here: every residual
+  // joins one pose and one point, each block its own slice of `state` (never twice in a residual, never
+  // aliasing another, always one size), and only blocks added above are made constant, ordered or removed.
+  // The data they never look at (ids, non-finite values) were checked above.
   problem_options.disable_all_safety_checks = true;
   problem_options.context = ws.context.get();
   ceres::Problem problem(problem_options);
@@ -245,13 +288,15 @@ MapEstimate LocalBundleAdjuster::optimise(const LocalBundleAdjustmentInput& inpu
   ceres::LossFunctionWrapper stereo_loss(new ceres::HuberLoss(std::sqrt(options_.chi2_stereo)),
                                          ceres::TAKE_OWNERSHIP);
   for (std::size_t i = 0; i < input.landmarks.size(); ++i)
-    problem.AddParameterBlock(state.point(i), kPointSize);
+    if (usable_landmark[i]) problem.AddParameterBlock(state.point(i), kPointSize);
   for (std::size_t i = 0; i < input.keyframes.size(); ++i) {
+    if (!usable_keyframe[i]) continue;
     problem.AddParameterBlock(state.pose(i), kPoseAmbientSize, &ws.manifold);
     if (input.keyframes[i].fixed) problem.SetParameterBlockConstant(state.pose(i));
   }
   std::size_t next_mono = 0, next_stereo = 0;
   for (Measurement& m : ws.measurements) {
+    if (!m.used) continue;
     double* pose = state.pose(m.keyframe);
     double* point = state.point(m.landmark);
     if (m.stereo) {
@@ -291,23 +336,28 @@ MapEstimate LocalBundleAdjuster::optimise(const LocalBundleAdjustmentInput& inpu
   const auto solve = [&](int iterations, ceres::Solver::Summary* summary) {
     // Landmarks are eliminated first: their blocks are 3x3 and independent given the poses, so the reduced
     // camera system is only 6 x (non-fixed keyframes) wide. Ceres trims the ordering of blocks it removes
-    // (fixed poses, landmarks left without residuals), so a fresh one is built for each solve.
+    // (fixed poses, landmarks left without residuals), so a fresh one is built for each solve; a block left
+    // out of the problem must not be in it (Ceres refuses the solve then).
     auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
     for (std::size_t i = 0; i < input.landmarks.size(); ++i)
-      ordering->AddElementToGroup(state.point(i), 0);
+      if (usable_landmark[i]) ordering->AddElementToGroup(state.point(i), 0);
     for (std::size_t i = 0; i < input.keyframes.size(); ++i)
-      ordering->AddElementToGroup(state.pose(i), 1);
+      if (usable_keyframe[i]) ordering->AddElementToGroup(state.pose(i), 1);
     solver_options.linear_solver_ordering = ordering;
     solver_options.max_num_iterations = iterations;
     ceres::Solve(solver_options, &problem, summary);
-    return summary->IsSolutionUsable();
+    // The input was checked, so this is Ceres failing (e.g. a linear solver it was built without): the
+    // caller's thread group counts it instead of the window silently staying as it was.
+    if (!summary->IsSolutionUsable())
+      throw std::runtime_error("ceres_local_bundle_adjuster: " + summary->message);
   };
 
   ceres::Solver::Summary summary;
-  if (!solve(options_.first_iterations, &summary)) return unchanged(input);
+  solve(options_.first_iterations, &summary);
   if (!abort_callback.fired() && options_.second_iterations > 0) {
     std::size_t kept = 0;
     for (Measurement& m : ws.measurements) {
+      if (!m.used) continue;
       if (outlier(m)) {
         problem.RemoveResidualBlock(m.block);
         m.block = nullptr;
@@ -318,22 +368,24 @@ MapEstimate LocalBundleAdjuster::optimise(const LocalBundleAdjustmentInput& inpu
     mono_loss.Reset(nullptr, ceres::TAKE_OWNERSHIP);
     stereo_loss.Reset(nullptr, ceres::TAKE_OWNERSHIP);
     // With every observation dropped there is nothing left to fit; the first pass's result stands.
-    if (kept > 0 && !solve(options_.second_iterations, &summary)) return unchanged(input);
+    if (kept > 0) solve(options_.second_iterations, &summary);
   }
 
   MapEstimate result;
+  skipped.writeTo(result);
   result.interrupted = abort_callback.fired();
   result.converged = !result.interrupted && summary.termination_type == ceres::CONVERGENCE;
   result.final_cost = summary.final_cost;
   for (std::size_t i = 0; i < input.keyframes.size(); ++i)
-    if (!input.keyframes[i].fixed)
+    if (!input.keyframes[i].fixed && usable_keyframe[i])
       result.sample_poses[input.keyframes[i].id] = LeftSe3Manifold::fromArray(state.pose(i)).inverse();
   for (std::size_t i = 0; i < input.landmarks.size(); ++i)
-    result.landmark_positions[input.landmarks[i].id] = Eigen::Map<const Eigen::Vector3d>(state.point(i));
+    if (usable_landmark[i])
+      result.landmark_positions[input.landmarks[i].id] = Eigen::Map<const Eigen::Vector3d>(state.point(i));
   // Observations dropped by the first pass are judged again: the second pass may have moved a landmark to
-  // where one of them fits.
+  // where one of them fits. Those left out were never judged.
   for (std::size_t i = 0; i < ws.measurements.size(); ++i)
-    if (outlier(ws.measurements[i])) {
+    if (ws.measurements[i].used && outlier(ws.measurements[i])) {
       const auto& o = input.observations[i];
       result.rejected_observations.push_back({o.landmark, o.keyframe, o.feature});
     }

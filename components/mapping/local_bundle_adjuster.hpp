@@ -8,7 +8,7 @@
 //               landmark, the observations that are still outliers at the end (rejected_observations),
 //               whether the last pass converged, whether it was interrupted, and the final Ceres cost of
 //               the last pass run (0.5 * sum of squared whitened residuals, Huber-robustified in the first
-//               pass; 0 when nothing ran).
+//               pass; 0 when nothing ran), and the inputs left out as invalid (skipped_inputs, see below).
 //   parameters: first_iterations (5), second_iterations (10), chi2_mono (5.991), chi2_stereo (7.815),
 //               max_threads (1), linear_solver (sparse_schur | dense_schur), function_tolerance (1e-4).
 //
@@ -18,6 +18,11 @@
 // the threshold or behind the camera are dropped, and a second pass without the kernel fits the rest. Every
 // observation, dropped or not, is finally judged at the result: those still over the threshold are rejected.
 // The normal equations are solved with the sparse Schur complement (SuiteSparse), landmarks eliminated first.
+//
+// Invalid data never reaches Ceres: a keyframe whose pose or a landmark whose position is not finite is left
+// out with its observations (and is not in the result), as is an observation whose pixel, right_u (when
+// used) or information is not finite or whose information is not positive; each counts in skipped_inputs
+// and is never rejected, as it was never judged.
 //
 // Setting the abort flag ends the current pass at the last accepted iterate (never worse than the start) and
 // skips the second pass; `interrupted` says so. A flag already set at the start returns the input unchanged
@@ -62,8 +67,9 @@ class LocalBundleAdjuster : public OEComponent<LocalBundleAdjustmentInput> {
   explicit LocalBundleAdjuster(const Options& options);
   ~LocalBundleAdjuster() override;
 
-  // Throws std::invalid_argument for an observation of a keyframe or landmark that is not in the input, or
-  // for a duplicated keyframe or landmark id.
+  // Throws std::invalid_argument for an observation of a keyframe or landmark that is not in the input, for
+  // a duplicated keyframe or landmark id or non-finite intrinsics, and std::runtime_error when Ceres fails
+  // on the checked problem.
   MapEstimate optimise(const LocalBundleAdjustmentInput& input) override;
 
   const Options& options() const { return options_; }

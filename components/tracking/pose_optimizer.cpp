@@ -8,6 +8,7 @@
 #include <Eigen/Cholesky>
 #include <ceres/ceres.h>
 
+#include "components/optimisation/input_checks.hpp"
 #include "components/optimisation/left_se3_manifold.hpp"
 #include "components/optimisation/stereo_reprojection.hpp"
 #include "core/composition/component_registry.hpp"
@@ -23,6 +24,7 @@ using Intrinsics = ReprojectionIntrinsics;
 
 struct Measurement : ReprojectionObservation {
   Eigen::Vector3d point_world;
+  bool usable = true;  // finite values: in the problem
   bool active = true;  // takes part in the current round
 };
 
@@ -158,9 +160,15 @@ SamplePoseEstimate PoseOptimizer::estimate(const PoseOptimizationInput& input) {
 
   const Intrinsics intrinsics{input.camera.fx(), input.camera.fy(), input.camera.cx(), input.camera.cy(),
                               input.bf};
+  // Bad data makes an invalid estimate, never an exception (the tracking thread catches none) and never a
+  // Ceres failure: a non-finite start fails the solve, a non-finite measurement every evaluation.
+  if (!std::isfinite(intrinsics.fx) || !std::isfinite(intrinsics.fy) || !std::isfinite(intrinsics.cx) ||
+      !std::isfinite(intrinsics.cy) || !std::isfinite(intrinsics.bf))
+    return failure("the camera's intrinsics or bf are not finite");
+  if (!isFinite(input.initial_T_world_camera)) return failure("the initial pose is not finite");
   auto& ws = *workspace_;
   ws.measurements.resize(matches.size());
-  std::size_t mono_count = 0, stereo_count = 0;
+  std::size_t mono_count = 0, stereo_count = 0, unusable = 0;
   for (std::size_t i = 0; i < matches.size(); ++i) {
     const FeatureIndex f = matches[i].feature;
     if (f >= features.size())
@@ -177,15 +185,28 @@ SamplePoseEstimate PoseOptimizer::estimate(const PoseOptimizationInput& input) {
     }
     Measurement& m = ws.measurements[i];
     m.point_world = input.landmark_positions[i];
+    const float right_u = f < features.right_u.size() ? features.right_u[f] : -1.0f;
     // u_r is only predictable with a baseline; without one the match still constrains (u, v).
-    m.stereo = input.bf > 0 && f < features.right_u.size() && features.right_u[f] >= 0;
-    m.observed =
-        Eigen::Vector3d(kp.undistorted.x(), kp.undistorted.y(), m.stereo ? features.right_u[f] : 0.0);
+    m.stereo = input.bf > 0 && right_u >= 0;
+    m.observed = Eigen::Vector3d(kp.undistorted.x(), kp.undistorted.y(), m.stereo ? right_u : 0.0);
     m.sqrt_information = 1.0 / std::sqrt(sigma2);
     if (m.stereo) m.disparity_sqrt_information = std::sqrt(features.disparityInformation(f));
-    m.active = true;
+    // A match with a non-finite landmark, keypoint or information is an outlier that never takes part.
+    m.usable =
+        m.point_world.allFinite() && m.observed.allFinite() && std::isfinite(m.sqrt_information) &&
+        m.sqrt_information > 0 &&
+        (!m.stereo || (std::isfinite(m.disparity_sqrt_information) && m.disparity_sqrt_information > 0));
+    m.active = m.usable;
+    if (!m.usable) {
+      ++unusable;
+      continue;
+    }
     ++(m.stereo ? stereo_count : mono_count);
   }
+  if (mono_count + stereo_count < static_cast<std::size_t>(options_.min_inliers))
+    return failure("too few usable matches (" + std::to_string(mono_count + stereo_count) + " < " +
+                   std::to_string(options_.min_inliers) + "; " + std::to_string(unusable) +
+                   " with non-finite values)");
   while (ws.mono_costs.size() < mono_count)
     ws.mono_costs.push_back(std::make_unique<ReprojectionCost<2>>());
   while (ws.stereo_costs.size() < stereo_count)
@@ -208,6 +229,7 @@ SamplePoseEstimate PoseOptimizer::estimate(const PoseOptimizationInput& input) {
   problem.AddParameterBlock(pose, kPoseAmbientSize, &ws.manifold);
   std::size_t next_mono = 0, next_stereo = 0;
   for (const Measurement& m : ws.measurements) {
+    if (!m.usable) continue;
     if (m.stereo) {
       auto* cost = ws.stereo_costs[next_stereo++].get();
       cost->reset(&m, &intrinsics);
@@ -244,6 +266,7 @@ SamplePoseEstimate PoseOptimizer::estimate(const PoseOptimizationInput& input) {
     result.inliers = 0;
     for (std::size_t i = 0; i < ws.measurements.size(); ++i) {
       Measurement& m = ws.measurements[i];
+      if (!m.usable) continue;
       bool in_front = false;
       const double chi2 = chiSquare(m, intrinsics, q, t, &in_front);
       m.active = in_front && chi2 <= (m.stereo ? options_.chi2_stereo : options_.chi2_mono);

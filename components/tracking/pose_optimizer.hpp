@@ -4,6 +4,9 @@
 //               its C2 matches with their landmarks' world positions, the ideal camera, bf, an initial pose.
 //   output:     SamplePoseEstimate: T_world_camera with covariance, inlier count, per-match inlier mask.
 //               When too few inliers remain it is invalid but still carries their count and mask.
+//               Never throws: bad input is an invalid estimate with a failure_reason (a non-finite initial
+//               pose or camera), and a match whose landmark, keypoint or information is not finite is an
+//               outlier that takes no part (its residual would fail every Ceres evaluation).
 //   parameters: rounds (4), iterations_per_round (10), min_inliers (10), chi2_mono (5.991),
 //               chi2_stereo (7.815).
 //

@@ -60,6 +60,10 @@ struct MapEstimate {
   bool converged = false;
   bool interrupted = false;
   double final_cost = 0;
+  // Inputs the optimiser left out as invalid rather than hand them to its solver (a self edge, a non-finite
+  // pose, point or measurement): how many, and the first few named, for the caller's log.
+  std::size_t skipped_inputs = 0;
+  std::string skipped_detail;
 };
 
 struct DataSetChange {

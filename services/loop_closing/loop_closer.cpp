@@ -238,6 +238,11 @@ bool LoopCloser::close(const KeyframeMap& map, const C6SampleSample& constraint,
   graph.loop_constraints = edges;
   const MapEstimate estimate = slots_.graph_optimizer->optimise(graph);
   report.optimisation_ms = step.lapMs();
+  report.optimisation_skipped_inputs = estimate.skipped_inputs;
+  if (estimate.skipped_inputs > 0)
+    log::get("loop_closing")
+        ->warn("keyframe {} <-> {}: the essential graph left out {} invalid inputs: {}",
+               constraint.from.value, constraint.to.value, estimate.skipped_inputs, estimate.skipped_detail);
   for (const auto& [k, pose] : estimate.sample_poses)
     change.keyframe_poses.push_back({k, pose});
   for (const auto& [l, position] : estimate.landmark_positions)
@@ -275,6 +280,9 @@ void LoopCloser::adjustGlobally() {
   log::get("loop_closing")
       ->info("global BA of {} keyframes, {} landmarks: {:.0f} ms{}", all.size(), input.landmarks.size(), ms,
              estimate.interrupted ? " (interrupted)" : "");
+  if (estimate.skipped_inputs > 0)
+    log::get("loop_closing")
+        ->warn("global BA left out {} invalid inputs: {}", estimate.skipped_inputs, estimate.skipped_detail);
   {
     std::lock_guard lock(reports_mutex_);
     if (!loop_reports_.empty()) {
@@ -283,6 +291,7 @@ void LoopCloser::adjustGlobally() {
       report.global_adjustment_keyframes = all.size();
       report.global_adjustment_landmarks = input.landmarks.size();
       report.global_adjustment_interrupted = estimate.interrupted;
+      report.global_adjustment_skipped_inputs = estimate.skipped_inputs;
     }
   }
   submit_correction_(std::move(change));

@@ -79,11 +79,13 @@ struct LoopClosureReport {
   int inliers = 0;             // of the accepted constraint
   int landmarks_fused = 0, observations_added = 0, loop_edges = 0;
   std::size_t keyframes = 0;                    // in the map version corrected
+  std::size_t optimisation_skipped_inputs = 0;  // invalid edges or keyframes the essential graph left out
   double correction_m = 0, correction_deg = 0;  // how far the current keyframe moved
   // The global BA that followed (when composed): its time, size and whether a stop interrupted it.
   double global_adjustment_ms = 0;
   std::size_t global_adjustment_keyframes = 0, global_adjustment_landmarks = 0;
   bool global_adjustment_interrupted = false;
+  std::size_t global_adjustment_skipped_inputs = 0;
 };
 
 class LoopCloser {

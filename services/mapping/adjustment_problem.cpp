@@ -34,16 +34,21 @@ LocalBundleAdjustmentInput adjustmentProblem(const KeyframeMap& map, const std::
         if (inserted) it_fixed->second = map.keyframe(o.sample);
         observer = it_fixed->second.get();
       }
-      if (!observer) continue;
+      // An observation whose feature or octave lies outside its keyframe's arrays is left out rather than
+      // read past them; a FeatureSet without a pyramid was detected at one scale (unit variance).
+      if (!observer || !observer->sample.features || o.feature >= observer->sample.features->size()) continue;
       const FeatureSet& f = *observer->sample.features;
       const Keypoint& kp = f.keypoints[o.feature];
+      const auto& sigma2 = f.pyramid.sigma2;
+      if (!sigma2.empty() && (kp.octave < 0 || static_cast<std::size_t>(kp.octave) >= sigma2.size()))
+        continue;
       LocalBundleAdjustmentInput::Observation observation;
       observation.keyframe = o.sample;
       observation.landmark = lid;
       observation.feature = o.feature;
       observation.pixel = kp.undistorted.cast<double>();
       observation.right_u = o.feature < f.right_u.size() ? f.right_u[o.feature] : -1.0;
-      observation.inv_sigma2 = 1.0 / f.pyramid.sigma2[kp.octave];
+      observation.inv_sigma2 = sigma2.empty() ? 1.0 : 1.0 / sigma2[static_cast<std::size_t>(kp.octave)];
       observation.disparity_inv_sigma2 = f.disparityInformation(o.feature);
       input.observations.push_back(observation);
     }

@@ -345,6 +345,10 @@ void LocalMapper::adjustLocalWindow(SampleId id, KeyframeMappingReport& report) 
   report.bundle_adjustment_landmarks = static_cast<int>(input.landmarks.size());
   report.bundle_adjustment_observations = static_cast<int>(input.observations.size());
   report.rejected_observations = static_cast<int>(estimate.rejected_observations.size());
+  report.bundle_adjustment_skipped_inputs = static_cast<int>(estimate.skipped_inputs);
+  if (estimate.skipped_inputs > 0)
+    log::get("mapping")->warn("keyframe {}: local BA left out {} invalid inputs: {}", id.value,
+                              estimate.skipped_inputs, estimate.skipped_detail);
 
   MapChange change;
   for (const auto& [kid, pose] : estimate.sample_poses)

@@ -88,6 +88,8 @@ struct KeyframeMappingReport {
   bool bundle_adjustment_interrupted = false;
   int bundle_adjustment_keyframes = 0, bundle_adjustment_fixed_keyframes = 0, bundle_adjustment_landmarks = 0,
       bundle_adjustment_observations = 0, rejected_observations = 0;
+  int bundle_adjustment_skipped_inputs =
+      0;  // invalid keyframes, landmarks, observations it left out (logged)
   int landmarks_culled = 0, landmarks_triangulated = 0, observations_added = 0, landmarks_fused = 0,
       keyframes_culled = 0;
   // The keyframe's sensor stamp, and the map's size once it was mapped (map size over time).

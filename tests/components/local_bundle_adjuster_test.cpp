@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 #include <set>
 #include <stdexcept>
@@ -255,6 +256,98 @@ TEST(LocalBundleAdjuster, RejectsObservationsOutsideTheWindow) {
   w.input.observations.front().landmark = LandmarkId(999);
   LocalBundleAdjuster adjuster(LocalBundleAdjuster::Options{});
   EXPECT_THROW(adjuster.optimise(w.input), std::invalid_argument);
+}
+
+// Invalid values must be left out and counted, never reach Ceres (one non-finite value fails the whole
+// solve, which left the window as it was), and what remains must be adjusted as usual.
+
+const double kNaN = std::numeric_limits<double>::quiet_NaN();
+const double kInf = std::numeric_limits<double>::infinity();
+
+// errorsOf() over the landmarks and keyframes the estimate has; every one but `left_out` must be there.
+Errors errorsOfTheRest(const Window& w, const MapEstimate& estimate, std::set<std::uint64_t> left_out) {
+  Window rest = w;
+  rest.input.landmarks.clear();
+  rest.true_points.clear();
+  for (std::size_t j = 0; j < w.input.landmarks.size(); ++j) {
+    const LandmarkId id = w.input.landmarks[j].id;
+    EXPECT_EQ(estimate.landmark_positions.count(id), left_out.count(id.value) ? 0u : 1u) << id.value;
+    if (left_out.count(id.value)) continue;
+    rest.input.landmarks.push_back(w.input.landmarks[j]);
+    rest.true_points.push_back(w.true_points[j]);
+  }
+  return errorsOf(rest, estimate);
+}
+
+TEST(LocalBundleAdjuster, LeavesOutALandmarkWithANonFinitePosition) {
+  Window w = makeWindow({});
+  w.input.landmarks[5].position_world.y() = kNaN;
+  w.input.landmarks[7].position_world.z() = kInf;
+  LocalBundleAdjuster adjuster(LocalBundleAdjuster::Options{});
+  const MapEstimate estimate = adjuster.optimise(w.input);
+  EXPECT_EQ(estimate.skipped_inputs, 2u);
+  EXPECT_NE(estimate.skipped_detail.find("landmark 5: position not finite"), std::string::npos)
+      << estimate.skipped_detail;
+  const Errors end = errorsOfTheRest(w, estimate, {5, 7});
+  EXPECT_LT(end.point_rms, 0.01);
+  EXPECT_LT(end.translation_max, 0.01);
+  for (const auto& r : estimate.rejected_observations)
+    EXPECT_TRUE(r.landmark.value != 5 && r.landmark.value != 7);
+}
+
+TEST(LocalBundleAdjuster, LeavesOutObservationsWithNonFiniteMeasurements) {
+  Window w = makeWindow({});
+  auto& observations = w.input.observations;
+  ASSERT_GE(observations[0].right_u, 0);  // every other observation has depth
+  observations[0].right_u = kInf;
+  observations[1].pixel.x() = kNaN;
+  observations[3].inv_sigma2 = -1;
+  observations[4].disparity_inv_sigma2 = kNaN;
+  LocalBundleAdjuster adjuster(LocalBundleAdjuster::Options{});
+  const MapEstimate estimate = adjuster.optimise(w.input);
+  EXPECT_EQ(estimate.skipped_inputs, 4u);
+  EXPECT_NE(estimate.skipped_detail.find("observation of landmark " +
+                                         std::to_string(observations[1].landmark.value) + " by keyframe " +
+                                         std::to_string(observations[1].keyframe.value)),
+            std::string::npos)
+      << estimate.skipped_detail;
+  const Errors end = errorsOf(w, estimate);
+  EXPECT_LT(end.point_rms, 0.01);
+  EXPECT_LT(end.translation_max, 0.01);
+  // Left out, never judged: not rejected either.
+  for (const auto& r : estimate.rejected_observations)
+    for (const int i : {0, 1, 3, 4})
+      EXPECT_FALSE(r.landmark == observations[i].landmark && r.sample == observations[i].keyframe) << i;
+}
+
+TEST(LocalBundleAdjuster, LeavesOutAKeyframeWithANonFinitePose) {
+  Window w = makeWindow({});
+  const SampleId broken = w.input.keyframes[4].id;
+  ASSERT_FALSE(w.input.keyframes[4].fixed);
+  w.input.keyframes[4].T_world_camera = SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, kNaN, 0));
+  LocalBundleAdjuster adjuster(LocalBundleAdjuster::Options{});
+  const MapEstimate estimate = adjuster.optimise(w.input);
+  EXPECT_EQ(estimate.skipped_inputs, 1u);
+  EXPECT_EQ(estimate.sample_poses.count(broken), 0u);
+  EXPECT_EQ(estimate.sample_poses.size(), 7u);
+  const Errors end = errorsOf(w, estimate);
+  EXPECT_LT(end.point_rms, 0.01);
+  EXPECT_LT(end.translation_max, 0.01);
+  for (const auto& r : estimate.rejected_observations)
+    EXPECT_NE(r.sample, broken);
+}
+
+TEST(LocalBundleAdjuster, RefusesAKeyframeGivenTwiceOrANonFiniteCamera) {
+  Window w = makeWindow({.points = 20});
+  LocalBundleAdjuster adjuster(LocalBundleAdjuster::Options{});
+  LocalBundleAdjustmentInput twice = w.input;
+  twice.keyframes.push_back(twice.keyframes[3]);
+  EXPECT_THROW(adjuster.optimise(twice), std::invalid_argument);
+  LocalBundleAdjustmentInput no_baseline = w.input;
+  no_baseline.bf = kNaN;
+  EXPECT_THROW(adjuster.optimise(no_baseline), std::invalid_argument);
+  // The adjuster is still usable after refusing.
+  EXPECT_LT(errorsOf(w, adjuster.optimise(w.input)).point_rms, errorsOf(w, startOf(w)).point_rms);
 }
 
 TEST(LocalBundleAdjuster, ParametersRejectBadValuesNamingTheKey) {

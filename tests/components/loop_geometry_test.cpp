@@ -3,10 +3,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <initializer_list>
+#include <limits>
 #include <memory>
 #include <numeric>
 #include <random>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -232,6 +235,23 @@ TEST(RigidLoopVerifier, AcceptsTheFirstCandidateThatVerifies) {
   EXPECT_NE(why.find("keyframe 1: is the current keyframe"), std::string::npos) << why;
 }
 
+TEST(RigidLoopVerifier, LeavesOutPairsWithNonFiniteLandmarks) {
+  VerifierScene scene(0.0);
+  // Five of the candidate's landmarks and five of the current keyframe's, whose positions went bad.
+  MapChange change;
+  for (std::uint64_t j = 0; j < 5; ++j) {
+    change.landmark_positions.push_back(
+        {LandmarkId(10 * j), Eigen::Vector3d(std::numeric_limits<double>::quiet_NaN(), 0, 0)});
+    change.landmark_positions.push_back({LandmarkId(VerifierScene::kCurrentLandmarks + 10 * j + 5),
+                                         Eigen::Vector3d(0, 0, std::numeric_limits<double>::infinity())});
+  }
+  scene.store.apply(change);
+  scene.map = scene.store.snapshot();
+  RigidLoopVerifier verifier(RigidLoopVerifier::Options{});
+  expectRecoversTruth(scene, verifier.match(scene.input({VerifierScene::kCandidate})), 1e-3);
+  EXPECT_TRUE(verifier.lastRejection().empty()) << verifier.lastRejection();
+}
+
 // --- Essential graph ------------------------------------------------------------------------------------
 
 // A ring of keyframes 30 cm apart, turning about the world z axis, whose map poses integrate odometry with a
@@ -405,6 +425,91 @@ TEST(EssentialGraphOptimizer, RejectsALoopConstraintWithoutTransform) {
   input.loop_constraints[0].T_from_to.reset();
   EssentialGraphOptimizer optimizer(EssentialGraphOptimizer::Options{});
   EXPECT_THROW(optimizer.optimise(input), std::invalid_argument);
+}
+
+// Invalid input must be left out and counted, never reach Ceres: a residual naming one block twice is a
+// CHECK failure there, which kills the test process (and the daemon), and a non-finite value fails the solve.
+
+const double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+void editKeyframe(Ring& ring, int k, const std::function<void(Keyframe&)>& edit) {
+  PersistentTable<SampleId, Keyframe>::Editor keyframes(ring.map.keyframes);
+  auto keyframe = std::make_shared<Keyframe>(*ring.map.keyframes.find(SampleId(k)));
+  edit(*keyframe);
+  keyframes.set(SampleId(k), std::move(keyframe));
+  ring.map.keyframes = std::move(keyframes).commit();
+}
+
+// The ring closed as without the bad items: every keyframe but those `left_out` within 10% of the drift.
+void expectClosed(const Ring& ring, const MapEstimate& result, const std::set<int>& left_out = {}) {
+  const double drift = (ring.drifted.back().translation() - ring.truth.back().translation()).norm();
+  EXPECT_TRUE(result.converged);
+  EXPECT_EQ(result.sample_poses.size(), ring.truth.size() - left_out.size());
+  for (int k = 0; k < static_cast<int>(ring.truth.size()); ++k) {
+    if (left_out.count(k)) continue;
+    EXPECT_LT(ring.positionError(result, k), 0.1 * drift) << "keyframe " << k;
+  }
+}
+
+TEST(EssentialGraphOptimizer, LeavesOutALoopConstraintFromAKeyframeToItself) {
+  const Ring ring(60);
+  EssentialGraphInput input = ring.input();
+  C6SampleSample self = ring.loop;
+  self.from = self.to = SampleId(30);
+  self.T_from_to = SE3::identity();
+  input.loop_constraints.push_back(self);
+  EssentialGraphOptimizer optimizer(EssentialGraphOptimizer::Options{});
+  const MapEstimate result = optimizer.optimise(input);
+  EXPECT_EQ(result.skipped_inputs, 1u);
+  EXPECT_EQ(result.skipped_detail, "loop constraint 30 -> 30: a self edge");
+  expectClosed(ring, result);
+}
+
+TEST(EssentialGraphOptimizer, LeavesOutAParentOrCovisibleEntryNamingTheKeyframeItself) {
+  Ring ring(60);
+  editKeyframe(ring, 20, [](Keyframe& k) { k.parent = k.sample.id; });
+  editKeyframe(ring, 40, [](Keyframe& k) { k.covisible.insert(k.covisible.begin(), {k.sample.id, 500}); });
+  EssentialGraphOptimizer optimizer(EssentialGraphOptimizer::Options{});
+  const MapEstimate result = optimizer.optimise(ring.input());
+  EXPECT_EQ(result.skipped_inputs, 2u);
+  EXPECT_NE(result.skipped_detail.find("keyframe 20: the parent of itself"), std::string::npos)
+      << result.skipped_detail;
+  EXPECT_NE(result.skipped_detail.find("keyframe 40: covisible with itself"), std::string::npos)
+      << result.skipped_detail;
+  expectClosed(ring, result);
+}
+
+TEST(EssentialGraphOptimizer, LeavesOutAKeyframeWithANonFinitePose) {
+  Ring ring(60);
+  editKeyframe(ring, 10, [](Keyframe& k) {
+    k.sample.T_world_camera = SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(kNaN, 0, 0));
+  });
+  EssentialGraphInput input = ring.input();
+  input.corrected_poses[SampleId(50)] = SE3(Eigen::Quaterniond(kNaN, 0, 0, 0), Eigen::Vector3d::Zero());
+  EssentialGraphOptimizer optimizer(EssentialGraphOptimizer::Options{});
+  // Keyframe 50's map pose is fine but its start is not: it is left out as well.
+  const MapEstimate result = optimizer.optimise(input);
+  EXPECT_EQ(result.skipped_inputs, 2u);
+  EXPECT_EQ(result.sample_poses.count(SampleId(10)), 0u);
+  EXPECT_EQ(result.sample_poses.count(SampleId(50)), 0u);
+  expectClosed(ring, result, {10, 50});
+  // Landmarks 10 and 50, whose reference keyframe is left out, move with their other observer.
+  for (const auto& [id, position] : result.landmark_positions)
+    EXPECT_TRUE(position.allFinite()) << "landmark " << id.value;
+}
+
+TEST(EssentialGraphOptimizer, LeavesOutALoopConstraintWithANonFiniteTransform) {
+  const Ring ring(60);
+  EssentialGraphInput input = ring.input();
+  C6SampleSample broken = ring.loop;
+  broken.from = SampleId(58);
+  broken.T_from_to = SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, kNaN, 0));
+  input.loop_constraints.push_back(broken);
+  EssentialGraphOptimizer optimizer(EssentialGraphOptimizer::Options{});
+  const MapEstimate result = optimizer.optimise(input);
+  EXPECT_EQ(result.skipped_inputs, 1u);
+  EXPECT_EQ(result.skipped_detail, "loop constraint 58 -> 0: T_from_to not finite");
+  expectClosed(ring, result);
 }
 
 TEST(EssentialGraphOptimizer, OptimisesTwoHundredKeyframes) {

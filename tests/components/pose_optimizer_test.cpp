@@ -1,6 +1,7 @@
 #include "components/tracking/pose_optimizer.hpp"
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include <Eigen/Dense>
@@ -196,6 +197,46 @@ TEST(PoseOptimizer, MismatchedInputIsInvalidWithAReason) {
   const auto estimate = optimizer.estimate(scene.input(scene.T_world_camera));
   EXPECT_FALSE(estimate.valid);
   EXPECT_EQ(estimate.failure_reason, "landmark_positions has 19 entries for 20 matches");
+}
+
+// Non-finite input is an invalid estimate with a reason or a match left out, never an exception (the
+// tracking thread catches none) nor a Ceres failure of the whole frame.
+
+const double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+TEST(PoseOptimizer, LeavesOutMatchesWithNonFiniteValues) {
+  Scene scene = makeScene({.points = 300, .outlier_ratio = 0.1, .seed = 31});
+  scene.landmarks[3].x() = kNaN;
+  scene.landmarks[8].z() = std::numeric_limits<double>::infinity();
+  scene.features.keypoints[12].undistorted.y() = std::numeric_limits<float>::quiet_NaN();
+  ASSERT_GE(scene.features.right_u[20], 0);  // even matches have depth in the mixed scene
+  scene.features.right_u[20] = std::numeric_limits<float>::infinity();
+  for (const int i : {3, 8, 12, 20})
+    scene.outlier[i] = true;
+  PoseOptimizer optimizer(PoseOptimizer::Options{});
+  const auto estimate = optimizer.estimate(scene.input(perturbed(scene.T_world_camera, 0.05, 3.0)));
+  ASSERT_TRUE(estimate.valid) << estimate.failure_reason;
+  EXPECT_LT(translationError(estimate.T_world_camera.pose, scene.T_world_camera), 1e-3);
+  EXPECT_LT(rotationErrorDeg(estimate.T_world_camera.pose, scene.T_world_camera), 0.05);
+  for (const int i : {3, 8, 12, 20})
+    EXPECT_FALSE(estimate.inlier_mask[i]) << i;
+  EXPECT_EQ(compareFlags(scene, estimate).rejected_inliers, 0);
+  EXPECT_TRUE(estimate.T_world_camera.covariance.allFinite());
+}
+
+TEST(PoseOptimizer, ANonFiniteStartOrTooFewUsableMatchesIsInvalidWithAReason) {
+  Scene scene = makeScene({.points = 20});
+  PoseOptimizer optimizer(PoseOptimizer::Options{});
+  const SE3 nowhere(Eigen::Quaterniond::Identity(), Eigen::Vector3d(kNaN, 0, 0));
+  const auto no_start = optimizer.estimate(scene.input(nowhere));
+  EXPECT_FALSE(no_start.valid);
+  EXPECT_EQ(no_start.failure_reason, "the initial pose is not finite");
+
+  for (int i = 0; i < 12; ++i)
+    scene.landmarks[i].y() = kNaN;
+  const auto few = optimizer.estimate(scene.input(scene.T_world_camera));
+  EXPECT_FALSE(few.valid);
+  EXPECT_EQ(few.failure_reason, "too few usable matches (8 < 10; 12 with non-finite values)");
 }
 
 TEST(PoseOptimizer, ParametersRejectBadValuesNamingTheKey) {
