@@ -164,11 +164,11 @@ bool LoopCloser::close(const KeyframeMap& map, const C6SampleSample& constraint,
   // Where the neighbourhood already reaches the loop side (the current keyframe's neighbours tracked the
   // old landmarks for a while before the loop was detected, more so when loop closing lags behind on a busy
   // machine and reads a later map version), some neighbourhood keyframes observe loop-side landmarks
-  // themselves. Those landmarks are not offered to such a keyframe
-  // (the fuser's input contract), and a link is only counted to a keyframe outside the neighbourhood: an
-  // edge is measured as corrected(from)^-1 * map(to), right only for a keyframe the feed-forward correction
-  // did not move. Without both, a landmark a keyframe observes, matched to another of its features (the
-  // same corner at a second octave), linked the keyframe to itself: a self edge, on which Ceres aborted.
+  // themselves. Those landmarks are not offered to such a keyframe (the fuser's input contract), and a link
+  // is only counted to a keyframe outside the neighbourhood: an edge is measured as corrected(from)^-1 *
+  // map(to), right only for a keyframe the feed-forward correction did not move. Without both, a landmark a
+  // keyframe observes, matched to another of its features (the same corner at a second octave), linked the
+  // keyframe to itself: a self edge, on which Ceres aborted the process.
   MapChange change;
   change.loop_correction = true;
   std::vector<SampleId> loop_side{constraint.to};
