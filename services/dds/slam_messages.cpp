@@ -194,6 +194,7 @@ msg::Status encodeStatus(const DaemonHealth& health, const std::optional<Pipelin
     m.queues().push_back(queueStatus("keyframes", pipeline->keyframes));
     m.queues().push_back(queueStatus("loop_keyframes", pipeline->loop_keyframes));
     m.loops_closed(pipeline->loops_closed);
+    m.loops_refused(pipeline->loops_refused);
     m.mapping_failures(pipeline->mapping_failures);
     m.loop_closing_failures(pipeline->loop_closing_failures);
     for (const auto& [reason, count] : pipeline->rejected)

@@ -14,6 +14,20 @@
 namespace modslam {
 
 namespace {
+
+// Length of the keyframe trajectory from `first` to `last` (ids in creation order; culled ones skipped).
+double keyframePathLength(const KeyframeMap& map, SampleId first, SampleId last) {
+  if (last < first) std::swap(first, last);
+  double length = 0;
+  std::optional<Eigen::Vector3d> previous;
+  for (std::uint64_t id = first.value; id <= last.value; ++id)
+    if (const auto keyframe = map.keyframe(SampleId(id))) {
+      const Eigen::Vector3d centre = keyframe->sample.T_world_camera.translation();
+      if (previous) length += (centre - *previous).norm();
+      previous = centre;
+    }
+  return length;
+}
 constexpr std::size_t kKeptReports = 20000;  // a service runs for days; benchmarks read far fewer
 
 template <class Report>
@@ -49,6 +63,12 @@ LoopClosingSettings LoopClosingSettings::fromParameters(Parameters& p) {
       p.get<int>("min_keyframes_between_loops", s.min_keyframes_between_loops, non_negative, "non-negative");
   s.min_loop_edge_matches = p.get<int>(
       "min_loop_edge_matches", s.min_loop_edge_matches, [](const int& v) { return v > 0; }, "positive");
+  const auto non_negative_d = [](const double& v) { return v >= 0; };
+  s.max_drift_m = p.get<double>("max_drift_m", s.max_drift_m, non_negative_d, "non-negative");
+  s.max_drift_ratio = p.get<double>("max_drift_ratio", s.max_drift_ratio, non_negative_d, "non-negative");
+  s.max_drift_deg = p.get<double>("max_drift_deg", s.max_drift_deg, non_negative_d, "non-negative");
+  s.max_drift_deg_per_m =
+      p.get<double>("max_drift_deg_per_m", s.max_drift_deg_per_m, non_negative_d, "non-negative");
   s.thread_priority = p.get<std::string>(
       "thread_priority", s.thread_priority,
       [](const std::string& v) { return v == "idle" || v == "low" || v == "normal"; }, "idle, low or normal");
@@ -146,6 +166,19 @@ bool LoopCloser::close(const KeyframeMap& map, const C6SampleSample& constraint,
   report.correction_m =
       (corrected_current.translation() - current->sample.T_world_camera.translation()).norm();
   report.correction_deg = delta.rotationAngle() * 180 / M_PI;
+  const double path = keyframePathLength(map, constraint.to, constraint.from);
+  const double max_m = settings_.max_drift_m + settings_.max_drift_ratio * path;
+  const double max_deg = settings_.max_drift_deg + settings_.max_drift_deg_per_m * path;
+  if (report.correction_m > max_m || report.correction_deg > max_deg) {
+    log::get("loop_closing")
+        ->warn(
+            "loop keyframe {} <-> {} refused: it would move the keyframe {:.3f} m / {:.2f} deg, more than "
+            "{:.3f} m / {:.2f} deg the map can have drifted over the {:.2f} m between them",
+            constraint.from.value, constraint.to.value, report.correction_m, report.correction_deg, max_m,
+            max_deg, path);
+    ++implausible_loops_;
+    return false;
+  }
   std::vector<SampleId> neighbourhood{constraint.from};
   for (const CovisibleKeyframe& neighbour : current->covisible)
     neighbourhood.push_back(neighbour.id);

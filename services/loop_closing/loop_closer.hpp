@@ -51,6 +51,15 @@ struct LoopClosingSettings {
   // Matches between the corrected current neighbourhood and the loop side that make a pair of keyframes a
   // loop edge of the essential graph (the store's covisibility threshold).
   int min_loop_edge_matches = 15;
+  // The largest correction a loop may apply to the current keyframe: what the map can have drifted over the
+  // keyframe path between the two, max_drift_m + max_drift_ratio * path in translation, max_drift_deg +
+  // max_drift_deg_per_m * path in rotation. A verified loop beyond it is refused: a rigid object seen at two
+  // places (a person, a car, a door) passes geometric verification as well as a real place does, and the
+  // corrections it asks for are metres and tens of degrees where the drift is centimetres.
+  double max_drift_m = 0.1;
+  double max_drift_ratio = 0.1;
+  double max_drift_deg = 5.0;
+  double max_drift_deg_per_m = 2.0;
   std::string thread_priority = "idle";
 
   static LoopClosingSettings fromParameters(Parameters& parameters);
@@ -110,6 +119,8 @@ class LoopCloser {
   const KeyframeDatabase& database() const { return *slots_.database; }
   std::vector<PlaceRecognitionReport> placeRecognitionReports() const;
   std::vector<LoopClosureReport> loopClosureReports() const;
+  // Verified loops refused because their correction exceeds what the map can have drifted (logged).
+  std::uint64_t implausibleLoops() const { return implausible_loops_.load(); }
 
  private:
   bool close(const KeyframeMap& map, const C6SampleSample& constraint, LoopClosureReport& report);
@@ -125,6 +136,7 @@ class LoopCloser {
   std::vector<C6SampleSample> loop_constraints_;  // every accepted loop, kept in later essential graphs
   std::optional<std::uint64_t> global_adjustment_epoch_;  // correction epoch a due global BA waits for
   std::atomic<bool> interrupt_{false};
+  std::atomic<std::uint64_t> implausible_loops_{0};
 
   mutable std::mutex reports_mutex_;  // reports are read by other threads (benchmarks, status)
   std::vector<PlaceRecognitionReport> place_reports_;

@@ -319,6 +319,7 @@ PipelineCounters SlamPipeline::counters() const {
   c.mapping_failures = mapping_failures_.load();
   c.loop_keyframes = loop_keyframes_.counters();
   c.loops_closed = loops_closed_.load();
+  c.loops_refused = closer_ ? closer_->implausibleLoops() : 0;
   c.loop_closing_failures = loop_closing_failures_.load();
   return c;
 }

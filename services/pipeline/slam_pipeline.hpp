@@ -72,6 +72,7 @@ struct PipelineCounters {
   std::uint64_t tracked = 0, lost = 0, keyframes_inserted = 0;
   std::uint64_t mapping_failures = 0;  // batches a mapping component threw on (logged as errors)
   std::uint64_t loops_closed = 0;
+  std::uint64_t loops_refused = 0;  // verified, but asking for more correction than the drift explains
   std::uint64_t loop_closing_failures = 0;  // keyframes a loop-closing component threw on (logged)
 };
 

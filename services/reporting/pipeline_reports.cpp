@@ -115,6 +115,7 @@ nlohmann::json countersJson(const PipelineCounters& c) {
           {"keyframes_inserted", c.keyframes_inserted},
           {"mapping_failures", c.mapping_failures},
           {"loops_closed", c.loops_closed},
+          {"loops_refused", c.loops_refused},
           {"loop_closing_failures", c.loop_closing_failures}};
 }
 

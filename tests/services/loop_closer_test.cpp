@@ -58,6 +58,21 @@ class MapPoseVerifier : public CComponent<LoopVerificationInput, C6SampleSample>
   }
 };
 
+// Accepts the hypothesis with the map's relative pose moved by `offset`: a rigid object seen at two places
+// verifies as well as a real place, with the transform between its two sightings.
+class OffsetVerifier : public CComponent<LoopVerificationInput, C6SampleSample> {
+ public:
+  explicit OffsetVerifier(SE3 offset) : offset_(offset) {}
+  CorrespondenceSet<C6SampleSample> match(const LoopVerificationInput& input) override {
+    auto out = MapPoseVerifier().match(input);
+    out.items.front().T_from_to = offset_ * *out.items.front().T_from_to;
+    return out;
+  }
+
+ private:
+  SE3 offset_;
+};
+
 // The real essential graph, remembering the loop edges it was given.
 class RecordingGraphOptimizer : public OEComponent<EssentialGraphInput> {
  public:
@@ -239,6 +254,35 @@ TEST(LoopCloser, LinksTheNeighbourhoodOnlyToKeyframesOutsideIt) {
   const auto reports = closer.loopClosureReports();
   ASSERT_EQ(reports.size(), 1u);
   EXPECT_EQ(reports[0].loop_edges, 0);
+}
+
+TEST(LoopCloser, RefusesACorrectionTheDriftCannotExplain) {
+  const SharedNeighbourhoodScene scene;
+  const auto run = [&](const SE3& offset) {
+    LoopClosingSlots slots;
+    slots.vocabulary = std::make_shared<NoWords>();
+    Parameters no_parameters(YAML::Node(), "loop_closing.database");
+    slots.database = std::make_shared<KeyframeDatabase>(no_parameters);
+    slots.detector = std::make_shared<FixedHypothesis>(SharedNeighbourhoodScene::kLoop);
+    slots.verifier = std::make_shared<OffsetVerifier>(offset);
+    slots.fuser = std::make_shared<LandmarkFuser>(LandmarkFuser::Options{});
+    slots.graph_optimizer = std::make_shared<RecordingGraphOptimizer>();
+    LoopClosingSettings settings;
+    settings.min_map_keyframes = 0;
+    int corrections = 0;
+    LoopCloser closer(std::move(slots), settings, MappingCamera{kCamera, 40.0, 0.08}, scene.store,
+                      [&](MapChange) { ++corrections; });
+    const bool closed = closer.process(SharedNeighbourhoodScene::kCurrent);
+    EXPECT_EQ(corrections, closed ? 1 : 0);
+    return std::pair{closed, closer.implausibleLoops()};
+  };
+  // The keyframes are centimetres apart: 5 cm and 2 degrees of drift can be, 1.5 m or 30 degrees cannot.
+  EXPECT_EQ(run(SE3(so3Exp(Eigen::Vector3d(0, 0.035, 0)), Eigen::Vector3d(0.05, 0, 0))),
+            (std::pair<bool, std::uint64_t>{true, 0}));
+  EXPECT_EQ(run(SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(1.5, 0, 0))),
+            (std::pair<bool, std::uint64_t>{false, 1}));
+  EXPECT_EQ(run(SE3(so3Exp(Eigen::Vector3d(0, 0.52, 0)), Eigen::Vector3d::Zero())),
+            (std::pair<bool, std::uint64_t>{false, 1}));
 }
 
 }  // namespace

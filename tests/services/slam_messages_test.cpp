@@ -269,6 +269,7 @@ TEST(SlamMessages, StatusMergesRejectionsAndReportsQueues) {
   pipeline.lost = 4;
   pipeline.keyframes_inserted = 5;
   pipeline.loops_closed = 2;
+  pipeline.loops_refused = 1;
   pipeline.mapping_failures = 1;
   pipeline.loop_closing_failures = 3;
 
@@ -286,6 +287,7 @@ TEST(SlamMessages, StatusMergesRejectionsAndReportsQueues) {
   EXPECT_EQ(rejected, (std::map<std::string, std::uint64_t>{
                           {"size_mismatch", 2}, {"invalid_stamp", 3}, {"out_of_order_stamp", 4}}));
   EXPECT_EQ(m.loops_closed(), 2u);
+  EXPECT_EQ(m.loops_refused(), 1u);
   EXPECT_EQ(m.mapping_failures(), 1u);
   EXPECT_EQ(m.loop_closing_failures(), 3u);
   ASSERT_EQ(m.queues().size(), 5u);

@@ -2,8 +2,8 @@
 // covering up to half the image, against the same loop without them. Landmarks on the movers must not
 // corrupt the pose, the map or loop closure: every frame tracked, the final trajectory within 1.5 cm, no loop
 // correction larger than the 5 cm the drift can explain, and the map free of what the movers left behind
-// (points in free space, away from every static surface of the room). The whole composition runs in the
-// deterministic sequential mode.
+// (points in free space, away from every static surface of the room, once past the culler's probation).
+// The whole composition runs in the deterministic sequential mode.
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -22,6 +22,8 @@ namespace {
 
 // A landmark farther than this from every surface of the static room sits where only a mover was.
 constexpr double kFreeSpaceClearance = 0.05;
+// The recent landmark culler's watch_keyframes in the composition.
+constexpr std::uint64_t kProbationKeyframes = 3;
 
 struct DynamicRun {
   DatasetRunResult run;
@@ -47,10 +49,10 @@ DynamicRun runLoop(int movers) {
   const synthetic::TexturedRoomScene scene(1);  // the layout cachedSyntheticSequence renders
   result.run.map->value.points.forEach([&](const auto& point) {
     const Eigen::Vector3d in_room = result.final_evaluation.alignment.apply(point->landmark.position_world);
-    if (scene.clearance(in_room) > kFreeSpaceClearance) {
-      ++result.free_space_points;
-      if (getenv("DEBUG_FREE")) std::printf("free point %lu ref %lu obs %zu vis %u found %u clearance %.2f\n", point->landmark.id.value, point->landmark.reference_sample.value, point->observations.size(), point->landmark.visible_count, point->landmark.found_count, scene.clearance(in_room));
-    }
+    // Landmarks of the newest keyframes are still on probation: the culler has not judged them yet.
+    const bool on_probation = point->landmark.reference_sample.value + kProbationKeyframes >
+                              result.run.map->value.newest_keyframe.value;
+    if (!on_probation && scene.clearance(in_room) > kFreeSpaceClearance) ++result.free_space_points;
   });
   return result;
 }
@@ -61,10 +63,11 @@ void describe(const char* name, const DynamicRun& r) {
     largest_correction = std::max(largest_correction, loop.correction_m);
   std::printf(
       "%s: %zu of %zu frames tracked, ATE final %.3f cm, online %.3f cm; %zu loops (largest correction "
-      "%.3f m); %zu keyframes, %zu map points, %zu in free space\n",
+      "%.3f m); %zu keyframes, %zu map points, %zu in free space, %lu loops refused\n",
       name, r.run.trajectory.size(), r.run.results.size(), 100 * r.final_evaluation.ate_m.rmse,
       100 * r.online_evaluation.ate_m.rmse, r.run.loop_closures.size(), largest_correction,
-      r.run.keyframes.size(), r.run.map->value.points.size(), r.free_space_points);
+      r.run.keyframes.size(), r.run.map->value.points.size(), r.free_space_points,
+      static_cast<unsigned long>(r.run.counters.loops_refused));
 }
 
 TEST(DynamicScene, MoversCorruptNeitherPoseNorMapNorLoopClosure) {
@@ -83,10 +86,11 @@ TEST(DynamicScene, MoversCorruptNeitherPoseNorMapNorLoopClosure) {
   EXPECT_LE(moving.final_evaluation.ate_m.rmse, 0.015);
   for (const auto& loop : moving.run.loop_closures)
     EXPECT_LE(loop.correction_m, 0.05) << "loop " << loop.current.value << " <-> " << loop.loop.value;
-  // Movers pass the camera for a third of the sequence; what they leave in the map must stay a small share
-  // of it, and of the same order as the static run's noise outliers.
+  // Movers pass the camera for a third of the sequence; what they leave in the map must stay a tiny share of
+  // it: the recent-landmark culler catches nearly all of it, landmarks that keep failing go later.
   EXPECT_LE(static_cast<double>(moving.free_space_points),
-            0.01 * static_cast<double>(moving.run.map->value.points.size()));
+            0.001 * static_cast<double>(moving.run.map->value.points.size()));
+  EXPECT_EQ(moving.run.counters.loops_refused, 0u);
 }
 
 }  // namespace
