@@ -109,6 +109,18 @@ std::string distribution(const json& s) {
          " ms (" + show(s["count"], 1, 0) + ")";
 }
 
+// What the report's pacing means for its figures (docs/benchmarks.md, "Pacing").
+std::string pacingDescription(const json& settings) {
+  const std::string pacing = settings["pacing"];
+  if (pacing == "realtime")
+    return "frames at the recorded rate into the live input queue, as a live camera delivers them (a stage "
+           "too slow drops frames)";
+  if (pacing == "paced")
+    return "frames at the recorded rate, the reader waiting instead of dropping (every frame tracked)";
+  return "frames as fast as tracking takes them (fps is the throughput; mapping and loop closing may see "
+         "fewer keyframes than a live camera gives them)";
+}
+
 }  // namespace
 
 std::string benchmarkMarkdown(const json& report) {
@@ -129,9 +141,7 @@ std::string benchmarkMarkdown(const json& report) {
      << (settings["mode"] == "dds"
              ? "modslam_play -> modslamd -> modslam_record, three processes over Fast DDS"
              : "modslam_run: the three thread groups in one process")
-     << "); frames "
-     << (settings["paced"].get<bool>() ? "at the recorded rate, as a live camera delivers them"
-                                       : "as fast as tracking takes them")
+     << "); pacing **" << settings["pacing"].get<std::string>() << "**: " << pacingDescription(settings)
      << ".\n";
   md << "- " << runs << " runs, " << report["runs_succeeded"] << " succeeded; the plots show run "
      << report["median_run"] << " (median final ATE). How each figure is measured: docs/benchmarks.md.\n\n";
@@ -253,6 +263,8 @@ std::string benchmarkSummary(const json& report) {
   const json& final = jsonAt(report, {"aggregate", "accuracy", "final"});
   const json& latency = jsonAt(report, {"aggregate", "latency_ms"});
   char line[256];
+  out << "modslam " << report["settings"]["mode"].get<std::string>() << ", pacing "
+      << report["settings"]["pacing"].get<std::string>() << "\n";
   std::snprintf(line, sizeof line, "%-34s %12s", "", "modslam");
   out << line;
   for (const auto& b : report["baselines"]) {

@@ -71,6 +71,11 @@ std::vector<double> collect(const nlohmann::json& items, const char* key) {
 
 nlohmann::json runJson(const RunFigures& run) {
   nlohmann::json j = {{"index", run.index}, {"succeeded", run.succeeded}};
+  // As the run's timings.json recorded it (modslamd's report says "live": frames as the stream delivered
+  // them).
+  if (run.timings.contains("mode")) j["mode"] = run.timings["mode"];
+  if (run.timings.contains("reader"))
+    j["reader"] = run.timings["reader"];  // how late frames were handed over
   if (!run.failure.empty()) j["failure"] = run.failure;
   nlohmann::json processes = nlohmann::json::array();
   for (const auto& p : run.processes)
@@ -177,7 +182,7 @@ nlohmann::json benchmarkReport(const BenchmarkInputs& inputs) {
   report["settings"] = {{"config", settings.config.string()},
                         {"mode", benchmarkModeName(settings.mode)},
                         {"runs", settings.runs},
-                        {"paced", settings.paced},
+                        {"pacing", pacingName(settings.pacing)},
                         {"max_frames", settings.max_frames}};
 
   std::vector<const RunFigures*> succeeded;

@@ -28,7 +28,8 @@ void runInProcess(const BenchmarkSettings& settings, RunRecord& run) {
                                         run.directory.string(),
                                         "--log-level",
                                         "warn"};
-  if (settings.paced) arguments.push_back("--realtime");
+  // modslam_run's mode flags are the pacings' names; paced is its default.
+  if (settings.pacing != Pacing::kPaced) arguments.push_back(std::string("--") + pacingName(settings.pacing));
   if (settings.max_frames)
     arguments.insert(arguments.end(), {"--max-frames", std::to_string(settings.max_frames)});
   const auto log = run.directory / "modslam_run.log";

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "services/benchmarking/child_process.hpp"
+#include "services/pipeline/dataset_runner.hpp"
 
 namespace modslam {
 
@@ -22,9 +23,12 @@ struct BenchmarkSettings {
   std::filesystem::path binaries;  // folder holding modslam_run, modslamd, modslam_play, modslam_record
   BenchmarkMode mode = BenchmarkMode::inprocess;
   int runs = 3;
-  // Frames at the recorded rate, as a live camera delivers them (a slow stage then drops frames), or, in
-  // process only, as fast as tracking takes them (nothing dropped; fps is then the throughput).
-  bool paced = true;
+  // How frames reach the pipeline (dataset_runner.hpp). Realtime, the default: at the recorded rate into the
+  // live drop_oldest queue, as a live camera delivers them (a slow stage then drops frames); dds mode is
+  // always realtime (the player paces frames into the daemon's live queue). In process, also paced (the
+  // recorded rate, nothing dropped: modslam_run's default) or unpaced (as fast as tracking takes them; fps
+  // is then the throughput).
+  Pacing pacing = Pacing::kRealtime;
   std::size_t max_frames = 0;  // 0 = all
 };
 

@@ -65,7 +65,15 @@ double nanosecondsToSeconds(std::uint64_t nanoseconds) {
 
 cv::Mat readImage(const std::filesystem::path& path, int flags) {
   requireFile(path, "image listed by the dataset");
-  cv::Mat image = cv::imread(path.string(), flags);
+  cv::Mat image;
+  // A truncated or corrupt file makes imread return an empty image (libpng or libjpeg print their own
+  // complaint to stderr), but a corrupt header claiming an implausible size makes it throw (OpenCV checks the
+  // size outside its decoder's try): either way the message names the file.
+  try {
+    image = cv::imread(path.string(), flags);
+  } catch (const cv::Exception& e) {
+    throw DatasetError(path.string() + ": cannot decode image: " + e.what());
+  }
   if (image.empty()) throw DatasetError(path.string() + ": cannot decode image");
   return image;
 }

@@ -95,7 +95,7 @@ int main(int argc, char** argv) {
   std::string mode = "inprocess", baselines = "rgbd,icp,fast_icp", log_level = "warn";
   std::filesystem::path references =
       std::filesystem::path(MODSLAM_SOURCE_DIR) / "bench" / "reference_values.yaml";
-  bool unpaced = false;
+  std::string pacing = pacingName(Pacing::kRealtime);
   app.add_option("--dataset", settings.dataset, "dataset folder (TUM / synthetic, EuRoC, KITTI)")
       ->required()
       ->check(CLI::ExistingDirectory);
@@ -107,8 +107,13 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--runs", settings.runs, "pipeline runs")->check(CLI::Range(1, 100))->capture_default_str();
   app.add_option("--out", settings.out, "output folder")->required();
-  app.add_flag("--unpaced", unpaced,
-               "in process: feed frames as fast as tracking takes them (default: at the recorded rate)");
+  app.add_option(
+         "--pacing", pacing,
+         "realtime: at the recorded rate into the live queue, frames may be dropped (as a live camera); "
+         "in process also paced (the recorded rate, none dropped) or unpaced (as fast as tracking "
+         "takes them)")
+      ->check(CLI::IsMember({"realtime", "paced", "unpaced"}))
+      ->capture_default_str();
   app.add_option("--max-frames", settings.max_frames, "use at most this many frames (0 = all)");
   app.add_option("--baselines", baselines, "comma-separated: rgbd, icp, fast_icp; or none")
       ->capture_default_str();
@@ -119,9 +124,11 @@ int main(int argc, char** argv) {
   try {
     log::configure(log_level);
     settings.mode = mode == "dds" ? BenchmarkMode::dds : BenchmarkMode::inprocess;
-    settings.paced = !unpaced;
-    if (unpaced && settings.mode == BenchmarkMode::dds)
-      throw std::invalid_argument("--unpaced applies to --mode inprocess (the player paces DDS runs)");
+    settings.pacing = parsePacing(pacing);
+    if (settings.pacing != Pacing::kRealtime && settings.mode == BenchmarkMode::dds)
+      throw std::invalid_argument("--pacing " + pacing +
+                                  " applies to --mode inprocess (DDS runs are realtime: the player paces "
+                                  "frames into the daemon's live queue)");
     settings.binaries = ownFolder();
     if (settings.config.empty()) settings.config = defaultConfig(settings.dataset);
     settings.config = std::filesystem::absolute(settings.config);
@@ -137,8 +144,8 @@ int main(int argc, char** argv) {
     inputs.dataset = dataset.get();
     inputs.references = referenceValuesFor(references, settings.dataset);
     for (int i = 0; i < settings.runs; ++i) {
-      std::cout << "run " << i + 1 << "/" << settings.runs << " (" << mode << ", " << frames << " frames) ..."
-                << std::flush;
+      std::cout << "run " << i + 1 << "/" << settings.runs << " (" << mode << ", " << pacing << ", " << frames
+                << " frames) ..." << std::flush;
       const RunRecord record = runPipelineOnce(settings, i, frames);
       inputs.runs.push_back(analyseRun(record, *dataset, frames));
       const RunFigures& run = inputs.runs.back();

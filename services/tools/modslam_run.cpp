@@ -1,6 +1,10 @@
 // modslam_run: runs a composition in-process, with its real threads and queues, over a recorded dataset and
 // writes OUT/trajectory.txt (poses as published), OUT/final_trajectory.txt (the same frames through the final
 // map), OUT/keyframes.txt, OUT/timings.json (and OUT/evaluation.json when the dataset has ground truth).
+// Frames are paced at the recorded rate without dropping by default, so the result does not depend on the
+// machine's speed; --realtime, --unpaced and --sequential are the other modes (dataset_runner.hpp). A frame
+// whose file cannot be read stops the run (outputs written for the frames before it, exit status 1) or, with
+// --skip-unreadable, is skipped and counted.
 #include <fstream>
 #include <iostream>
 
@@ -18,7 +22,36 @@ using namespace modslam;
 
 namespace {
 
+// A paced run this much longer than its recording (as a fraction of it) is worth a warning.
+constexpr double kNoticeableDelay = 0.05;
+
+void printMode(const DatasetRunResult& run) {
+  const std::uint64_t dropped = run.counters.input.dropped;
+  if (run.mode == "paced")
+    std::printf("mode: paced (frames at the recorded rate, the reader waiting for tracking: none dropped)");
+  else if (run.mode == "realtime")
+    std::printf("mode: realtime (frames at the recorded rate into the live input queue: %llu dropped)",
+                static_cast<unsigned long long>(dropped));
+  else if (run.mode == "unpaced")
+    std::printf("mode: unpaced (frames as fast as tracking takes them)");
+  else
+    std::printf("mode: %s (tracking, mapping and loop closing on one thread: deterministic)",
+                run.mode.c_str());
+  if (run.lateness_ms.count > 0)
+    std::printf("; reader late p99 %.1f ms, max %.1f ms, %zu frames late by > %lld ms", run.lateness_ms.p99,
+                run.lateness_ms.max, run.late_frames, static_cast<long long>(kLateFrameThreshold.count()));
+  std::printf("\n");
+  // Paced, waiting costs only time; but a live camera on this machine would have lost frames (--realtime).
+  if (run.mode == "paced" && run.behind_seconds > kNoticeableDelay * run.recorded_seconds)
+    std::printf(
+        "warning: this machine could not keep up with the recorded rate: the reader waited on %zu frames "
+        "(every frame was still tracked, and mapping had at least the recorded time per frame), ending "
+        "%.2f s behind %.2f s of recording; a live camera would have lost frames here (see --realtime)\n",
+        run.late_frames, run.behind_seconds, run.recorded_seconds);
+}
+
 void printSummary(const DatasetRunResult& run, const nlohmann::json& timings) {
+  printMode(run);
   std::map<std::string, int> states;
   for (const auto& r : run.results)
     ++states[trackingStateName(r.state)];
@@ -26,6 +59,7 @@ void printSummary(const DatasetRunResult& run, const nlohmann::json& timings) {
             << run.trajectory.size() << " with a pose";
   for (const auto& [state, count] : states)
     std::cout << ", " << state << " " << count;
+  if (!run.skipped.empty()) std::cout << ", " << run.skipped.size() << " unreadable skipped";
   std::cout << "\nkeyframes: " << run.keyframes.size() << ", map points: " << run.map->value.points.size()
             << ", wall time " << run.wall_seconds << " s ("
             << (run.wall_seconds > 0 ? double(run.results.size()) / run.wall_seconds : 0.0) << " fps)\n";
@@ -77,12 +111,34 @@ void printSummary(const DatasetRunResult& run, const nlohmann::json& timings) {
         loop["essential_graph_ms"].get<double>());
 }
 
+// The frames a run stopped at or skipped, on stderr: each names its file.
+void reportUnreadable(const DatasetRunResult& run) {
+  for (const UnreadableFrame& frame : run.skipped)
+    std::fprintf(stderr, "modslam_run: skipped frame %zu (stamp %.6f): %s\n", frame.index, frame.stamp,
+                 frame.error.c_str());
+  if (!run.skipped.empty())
+    std::printf("warning: %zu unreadable frames skipped (--skip-unreadable); see timings.json \"skipped\"\n",
+                run.skipped.size());
+  if (run.stopped_at)
+    std::fprintf(stderr,
+                 "modslam_run: stopped at frame %zu (stamp %.6f): %s\n"
+                 "modslam_run: the outputs cover the %zu frames submitted before it (--skip-unreadable skips "
+                 "such a frame instead)\n",
+                 run.stopped_at->index, run.stopped_at->stamp, run.stopped_at->error.c_str(),
+                 run.frames_submitted);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"Run a modslam composition over a recorded dataset (TUM RGB-D, EuRoC, KITTI, synthetic)"};
+  app.footer(
+      "By default frames are paced at the dataset's recorded rate, as a live camera delivers them, but none "
+      "is dropped: the reader waits when tracking falls behind, so every frame is tracked and mapping and "
+      "loop closing get a live camera's time per frame on any machine.");
   std::string config, dataset_dir, out_dir, calibration_override, log_level = "info";
-  bool realtime = false, sequential = false, insertion_only_mapping = false, no_loop_closing = false;
+  bool realtime = false, unpaced = false, sequential = false, insertion_only_mapping = false,
+       no_loop_closing = false, skip_unreadable = false;
   std::size_t max_frames = 0, first_frame = 0;
   bool list_components = false;
   app.add_option("--config", config, "camera/composition config (bringup/config/*.yaml)");
@@ -90,8 +146,20 @@ int main(int argc, char** argv) {
   app.add_option("--out", out_dir, "output folder");
   app.add_flag("--list-components", list_components, "print every registered component and exit");
   app.add_option("--calibration", calibration_override, "calibration YAML overriding config and dataset");
-  app.add_flag("--realtime", realtime, "pace frames at the dataset's rate (frames may be dropped)");
-  app.add_flag("--sequential", sequential, "run all groups on one thread (deterministic)");
+  auto* realtime_flag = app.add_flag(
+      "--realtime", realtime,
+      "frames at the recorded rate into the live input queue (drop_oldest), as a live camera: frames "
+      "tracking cannot keep up with are dropped and counted");
+  auto* unpaced_flag = app.add_flag(
+      "--unpaced", unpaced,
+      "frames as fast as tracking takes them: the quickest run, but mapping and loop closing may see fewer "
+      "keyframes than a live camera gives them, so the result depends on the machine's speed");
+  auto* sequential_flag = app.add_flag("--sequential", sequential,
+                                       "run all groups on one thread, frame by frame (deterministic)");
+  realtime_flag->excludes(unpaced_flag)->excludes(sequential_flag);
+  unpaced_flag->excludes(sequential_flag);
+  app.add_flag("--skip-unreadable", skip_unreadable,
+               "skip (and count) a frame whose file cannot be read, instead of stopping the run there");
   app.add_flag("--insertion-only-mapping", insertion_only_mapping,
                "mapping only inserts keyframes (no triangulation, fusion, local BA, culling); with "
                "--no-loop-closing, the tracking-only baseline");
@@ -120,15 +188,22 @@ int main(int argc, char** argv) {
     const CameraCalibration calibration = dataset->calibration();
 
     DatasetRunOptions options;
-    options.realtime = realtime;
+    options.pacing = realtime ? Pacing::kRealtime : unpaced ? Pacing::kUnpaced : Pacing::kPaced;
     options.sequential = sequential;
     options.insertion_only_mapping = insertion_only_mapping;
     options.without_loop_closing = no_loop_closing;
     options.first_frame = first_frame;
     options.max_frames = max_frames;
+    options.unreadable = skip_unreadable ? UnreadableFramePolicy::kSkip : UnreadableFramePolicy::kStop;
+    if (unpaced)
+      std::printf(
+          "warning: --unpaced feeds frames as fast as tracking takes them: mapping and loop closing may see "
+          "fewer keyframes than a live camera would give them, and the result depends on this machine's "
+          "speed (the default, paced, does not)\n");
     const DatasetRunResult run =
         runOnDataset(*dataset, composition, builtinComponents(), calibration, options);
     writeRunOutputs(run, out_dir);
+    reportUnreadable(run);
     printSummary(run, timingsJson(run));
 
     if (!dataset->groundTruth().empty() && run.trajectory.size() >= kMinimumMatchedPoses) {
@@ -139,6 +214,8 @@ int main(int argc, char** argv) {
           evaluateTrajectory(dataset->groundTruth(), run.final_trajectory, EvaluationOptions{});
       nlohmann::json figures = toJson(evaluation);
       figures["online"] = toJson(online);
+      // The mode shapes the figures (how many keyframes mapping saw), so they carry it.
+      figures["mode"] = run.mode;
       std::ofstream(std::filesystem::path(out_dir) / "evaluation.json") << figures.dump(1) << "\n";
       std::printf(
           "accuracy: ATE RMSE %.2f cm (median %.2f, max %.2f) over %zu matched poses; "
@@ -150,8 +227,11 @@ int main(int argc, char** argv) {
                   100 * online.ate_m.rmse, 100 * online.rpe_translation_m.rmse, online.rpe_rotation_deg.rmse);
     } else if (dataset->groundTruth().empty()) {
       std::cout << "accuracy: the dataset has no ground truth\n";
+    } else {
+      std::cout << "accuracy: too few poses to evaluate (" << run.trajectory.size() << ")\n";
     }
     std::cout << "outputs in " << out_dir << "\n";
+    if (run.stopped_at) return 1;
   } catch (const std::exception& e) {
     std::cerr << "modslam_run: " << e.what() << "\n";
     return 1;
