@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Tracking latency on this machine: runs modslam_run (tracking + mapping threads, every frame, as fast as
-# they keep up) on the synthetic RGB-D and stereo loops and, when present, the shared 7-Scenes and EuRoC
+# Tracking latency on this machine: runs modslam_run --unpaced (tracking + mapping threads, every frame, as
+# fast as they keep up) on the synthetic RGB-D and stereo loops and, when present, the shared 7-Scenes and EuRoC
 # clips, and prints per-stage p50/p99 from each run's timings.json. Run on an otherwise idle machine.
 # Usage: bench/tracking_latency.sh [BUILD_DIR]   (default build/release)
 set -euo pipefail
@@ -25,7 +25,8 @@ else echo "note: $shared/euroc_v101_micro not found; skipping the real stereo cl
 
 for run in "${runs[@]}"; do
   IFS='|' read -r name config dataset <<<"$run"
-  "$bin/modslam_run" --config "$config" --dataset "$dataset" --out "$out/$name" --log-level warn >"$out/$name.log"
+  "$bin/modslam_run" --config "$config" --dataset "$dataset" --out "$out/$name" --unpaced --log-level warn \
+    >"$out/$name.log"
 done
 
 python3 - "$out" "${runs[@]}" <<'PY'

@@ -26,10 +26,11 @@ if [ ! -f "$sequence/groundtruth.txt" ]; then
 fi
 
 config=bringup/config/synthetic_rgbd.yaml
-# At the camera's rate, as a live sensor delivers frames: fed faster, the mapping and loop-closing threads
-# (idle priority on a small machine) see the camera move farther between the keyframes they can take.
+# modslam_run's default pacing: at the camera's rate, as a live sensor delivers frames, but waiting rather than
+# dropping if tracking falls behind. Fed faster, the mapping and loop-closing threads (idle priority on a
+# small machine) would see the camera move farther between the keyframes they can take.
 echo "== running $config on $sequence (tracking, mapping and loop-closing threads; frames at the recorded 30 Hz)"
-"$bin/modslam_run" --config "$config" --dataset "$sequence" --out build/demo/run_${trajectory}_${frames} --realtime
+"$bin/modslam_run" --config "$config" --dataset "$sequence" --out build/demo/run_${trajectory}_${frames}
 
 echo "== benchmarking it: 3 runs at 30 Hz beside OpenCV's RGB-D odometry (modslam_bench; about 3 minutes)"
 "$bin/modslam_bench" --dataset "$sequence" --config "$config" --runs 3 --out build/demo/bench_${trajectory}_${frames}

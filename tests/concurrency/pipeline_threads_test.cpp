@@ -16,6 +16,10 @@ DatasetRunResult run(const Dataset& dataset, bool sequential) {
       Composition::load(std::string(MODSLAM_SOURCE_DIR) + "/bringup/config/synthetic_rgbd.yaml");
   composition.raw("camera");
   DatasetRunOptions options;
+  // Threaded: paced, modslam_run's default. Its queue blocks instead of dropping, so the counts below are
+  // exact however loaded the machine (or slow the sanitizer) is; the ATE tolerance covers keyframes taken a
+  // frame later when mapping is busy.
+  options.pacing = Pacing::kPaced;
   options.sequential = sequential;
   return runOnDataset(dataset, composition, builtinComponents(), dataset.calibration(), options);
 }

@@ -55,6 +55,8 @@ early_keyframes=$(awk -v s="${first_part_stamp:-0}" '!/^#/ && $1 < s' "$work/lat
 [ "$early_keyframes" -gt 0 ] || fail "the late recorder received no keyframe from before it joined"
 grep -Eq 'map points: [1-9]' "$work/late_record.log" || fail "the late recorder received no map points"
 
+# The in-process reference runs paced (modslam_run's default): at the recorded rate like the player, so
+# its mapping gets the same time per frame as the daemon's, but no frame is dropped.
 "$bin/modslam_run" --config "$config" --dataset "$sequence" --out "$work/inprocess" --log-level warn >/dev/null
 "$bin/modslam_eval" --gt "$sequence/groundtruth.txt" --est "$work/trajectory.txt" --json "$work/dds_eval.json" >/dev/null
 "$bin/modslam_eval" --gt "$sequence/groundtruth.txt" --est "$work/inprocess/trajectory.txt" \

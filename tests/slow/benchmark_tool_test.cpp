@@ -41,10 +41,13 @@ void expectPlots(const std::filesystem::path& out, const nlohmann::json& report)
 
 TEST(BenchmarkTool, InProcessRunsAreAggregatedBesideTheOpenCvBaseline) {
   const auto sequence = testing::cachedSyntheticSequence("loop", 600, false, 1.0, 90);
-  // Unpaced: every frame is tracked whatever else loads the machine, so the counts below are exact (paced,
-  // a live input queue may drop a frame by design).
-  const nlohmann::json report = runBench(sequence, "inprocess", "--runs 2 --unpaced --baselines rgbd");
+  // Paced: every frame is tracked whatever else loads the machine, so the counts below are exact (realtime,
+  // the default, a live input queue may drop a frame by design).
+  const nlohmann::json report = runBench(sequence, "inprocess", "--runs 2 --pacing paced --baselines rgbd");
   ASSERT_EQ(report["runs_succeeded"].get<int>(), 2);
+  EXPECT_EQ(report["settings"]["pacing"], "paced");
+  for (const auto& run : report["runs"])
+    EXPECT_EQ(run["mode"], "paced");
   const auto& final = report["aggregate"]["accuracy"]["final"];
   EXPECT_LT(final["ate_rmse_m"].get<double>(), 0.01);
   EXPECT_EQ(final["matched_poses"].get<double>(), 90);
@@ -77,12 +80,14 @@ TEST(BenchmarkTool, InProcessRunsAreAggregatedBesideTheOpenCvBaseline) {
   char ate[64];
   std::snprintf(ate, sizeof ate, "| ATE RMSE (cm) | **%.2f** |", 100 * final["ate_rmse_m"].get<double>());
   EXPECT_NE(md.find(ate), std::string::npos) << md;
+  EXPECT_NE(md.find("pacing **paced**"), std::string::npos) << md;
   expectPlots(kWork / "inprocess", report);
 }
 
 TEST(BenchmarkTool, AStereoDatasetIsMeasuredAndSaysItHasNoRgbdBaseline) {
   const auto sequence = testing::cachedSyntheticSequence("loop", 600, true, 1.0, 60);
-  const nlohmann::json report = runBench(sequence, "stereo", "--runs 1");
+  // Paced, so that the accuracy bound holds on a loaded machine (realtime may drop frames there).
+  const nlohmann::json report = runBench(sequence, "stereo", "--runs 1 --pacing paced");
   ASSERT_EQ(report["runs_succeeded"].get<int>(), 1);
   EXPECT_EQ(report["dataset"]["sensor"], "stereo");
   EXPECT_LT(report["aggregate"]["accuracy"]["final"]["ate_rmse_m"].get<double>(), 0.02);
@@ -99,6 +104,10 @@ TEST(BenchmarkTool, DdsModeRunsTheThreeProcesses) {
   const auto sequence = testing::cachedSyntheticSequence("loop", 600, false, 1.0, 90);
   const nlohmann::json report = runBench(sequence, "dds", "--mode dds --runs 1 --baselines none");
   ASSERT_EQ(report["runs_succeeded"].get<int>(), 1) << report["runs"].dump();
+  // The player paces frames into the daemon's live queue; its report says so, and the daemon's own outputs
+  // say it fed nothing itself.
+  EXPECT_EQ(report["settings"]["pacing"], "realtime");
+  EXPECT_EQ(report["runs"][0]["mode"], "live");
   std::vector<std::string> names;
   for (const auto& p : report["aggregate"]["resources"])
     names.push_back(p["name"]);

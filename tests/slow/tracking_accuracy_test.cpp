@@ -25,11 +25,15 @@ void PrintTo(const AccuracyCase& c, std::ostream* os) {
 
 class TrackingAccuracy : public ::testing::TestWithParam<AccuracyCase> {};
 
-// Runs the threaded pipeline over the whole dataset as modslam_run does and checks the acceptance figures.
+// Runs the pipeline over the whole dataset and checks the acceptance figures. Sequential: the keyframe
+// decision reads whether mapping is busy, so a threaded run's keyframes, and with them its ATE, depend on the
+// machine's load; run on one thread the figures are the same on every machine. What the threads add is
+// tests/concurrency/pipeline_threads_test.cpp's.
 void expectEveryFrameTrackedWithin(const Dataset& dataset, Composition& composition, double max_ate_m,
                                    const std::string& name) {
   composition.raw("camera");
   DatasetRunOptions options;
+  options.sequential = true;
   // The tracking group alone; tests/slow/mapping_accuracy_test.cpp and loop_closing_test.cpp cover what
   // mapping and loop closing add.
   options.insertion_only_mapping = true;
@@ -65,7 +69,7 @@ INSTANTIATE_TEST_SUITE_P(Synthetic, TrackingAccuracy,
                            return std::string(info.param.stereo ? "Stereo" : "Rgbd") + "Loop";
                          });
 
-// Real Kinect data: the threaded pipeline as modslam_run runs it, with the shipped 7-Scenes configuration.
+// Real Kinect data with the shipped 7-Scenes configuration.
 TEST(TrackingAccuracyReal, SevenScenesEveryFrameTrackedWithinSixCentimetres) {
   const std::filesystem::path root = std::filesystem::path(MODSLAM_SHARED_DATA_DIR) / "7scenes_tsdf1000";
   if (!std::filesystem::exists(root))
