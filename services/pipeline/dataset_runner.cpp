@@ -18,6 +18,7 @@ using namespace std::chrono_literals;
 
 constexpr Stage kReportedStages[] = {Stage::kDequeued,        Stage::kFeaturesDone,    Stage::kMotionTracked,
                                      Stage::kLocalMapTracked, Stage::kKeyframeDecided, Stage::kPosePublished};
+
 nlohmann::json unreadableJson(const UnreadableFrame& frame) {
   return {{"index", frame.index}, {"stamp", frame.stamp}, {"error", frame.error}};
 }
