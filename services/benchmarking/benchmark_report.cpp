@@ -73,7 +73,7 @@ nlohmann::json runJson(const RunFigures& run) {
   nlohmann::json j = {{"index", run.index}, {"succeeded", run.succeeded}};
   // As the run's timings.json recorded it (modslamd's report says "live": frames as the stream delivered
   // them).
-  if (run.timings.contains("mode")) j["mode"] = run.timings["mode"];
+  if (run.timings.contains("mode")) j["pacing"] = run.timings["mode"];
   if (run.timings.contains("reader"))
     j["reader"] = run.timings["reader"];  // how late frames were handed over
   if (!run.failure.empty()) j["failure"] = run.failure;

@@ -47,7 +47,7 @@ TEST(BenchmarkTool, InProcessRunsAreAggregatedBesideTheOpenCvBaseline) {
   ASSERT_EQ(report["runs_succeeded"].get<int>(), 2);
   EXPECT_EQ(report["settings"]["pacing"], "paced");
   for (const auto& run : report["runs"])
-    EXPECT_EQ(run["mode"], "paced");
+    EXPECT_EQ(run["pacing"], "paced");
   const auto& final = report["aggregate"]["accuracy"]["final"];
   EXPECT_LT(final["ate_rmse_m"].get<double>(), 0.01);
   EXPECT_EQ(final["matched_poses"].get<double>(), 90);
@@ -107,7 +107,7 @@ TEST(BenchmarkTool, DdsModeRunsTheThreeProcesses) {
   // The player paces frames into the daemon's live queue; its report says so, and the daemon's own outputs
   // say it fed nothing itself.
   EXPECT_EQ(report["settings"]["pacing"], "realtime");
-  EXPECT_EQ(report["runs"][0]["mode"], "live");
+  EXPECT_EQ(report["runs"][0]["pacing"], "live");
   std::vector<std::string> names;
   for (const auto& p : report["aggregate"]["resources"])
     names.push_back(p["name"]);
