@@ -30,6 +30,8 @@ enum class Pacing {
   // machine, and mapping and loop closing get at least the wall time per frame a live camera gives them. When
   // tracking falls behind, the reader waits (DatasetRunResult::lateness_ms says by how much) and the run
   // takes longer than the recording; it never catches up in a burst, which would shorten mapping's time.
+  // Wall time, not CPU: the idle-priority threads still yield to other processes loading the machine, as they
+  // would live; only `sequential` gives the same result under any load.
   kPaced,
   // A live camera: frames on the recorded schedule into the composition's input policy (drop_oldest), so the
   // frames tracking cannot keep up with are dropped (counters.input.dropped).

@@ -1,10 +1,10 @@
 // modslam_run: runs a composition in-process, with its real threads and queues, over a recorded dataset and
 // writes OUT/trajectory.txt (poses as published), OUT/final_trajectory.txt (the same frames through the final
 // map), OUT/keyframes.txt, OUT/timings.json (and OUT/evaluation.json when the dataset has ground truth).
-// Frames are paced at the recorded rate without dropping by default, so the result does not depend on the
-// machine's speed; --realtime, --unpaced and --sequential are the other modes (dataset_runner.hpp). A frame
-// whose file cannot be read stops the run (outputs written for the frames before it, exit status 1) or, with
-// --skip-unreadable, is skipped and counted.
+// Frames are paced at the recorded rate without dropping by default, so the result does not depend on how
+// fast the machine tracks; --realtime, --unpaced and --sequential are the other modes (dataset_runner.hpp).
+// A frame whose file cannot be read stops the run (outputs written for the frames before it, exit status 1)
+// or, with --skip-unreadable, is skipped and counted.
 #include <fstream>
 #include <iostream>
 
