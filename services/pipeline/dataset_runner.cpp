@@ -211,6 +211,7 @@ nlohmann::json timingsJson(const DatasetRunResult& run) {
     nlohmann::json f = {
         {"sequence", r.sequence}, {"stamp", r.stamp},       {"state", trackingStateName(r.state)},
         {"keyframe", r.keyframe}, {"features", r.features}, {"inliers", r.inliers}};
+    f["depth_features"] = r.depth_features;
     for (const Stage stage : kReportedStages)
       if (const auto ms = r.trace.stageMilliseconds(stage)) {
         f[std::string(stageName(stage)) + "_ms"] = *ms;

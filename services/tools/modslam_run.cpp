@@ -5,6 +5,7 @@
 // fast the machine tracks; --realtime, --unpaced and --sequential are the other modes (dataset_runner.hpp).
 // A frame whose file cannot be read stops the run (outputs written for the frames before it, exit status 1)
 // or, with --skip-unreadable, is skipped and counted.
+#include <algorithm>
 #include <fstream>
 #include <iostream>
 
@@ -60,6 +61,16 @@ void printSummary(const DatasetRunResult& run, const nlohmann::json& timings) {
   for (const auto& [state, count] : states)
     std::cout << ", " << state << " " << count;
   if (!run.skipped.empty()) std::cout << ", " << run.skipped.size() << " unreadable skipped";
+  std::vector<int> features, with_depth;
+  for (const auto& r : run.results)
+    if (!r.input_rejected) features.push_back(r.features), with_depth.push_back(r.depth_features);
+  const auto median = [](std::vector<int> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  if (!features.empty())
+    std::cout << "\nfeatures per frame: median " << median(features)
+              << ", with a depth (RGB-D) or stereo match " << median(with_depth);
   std::cout << "\nkeyframes: " << run.keyframes.size() << ", map points: " << run.map->value.points.size()
             << ", wall time " << run.wall_seconds << " s ("
             << (run.wall_seconds > 0 ? double(run.results.size()) / run.wall_seconds : 0.0) << " fps)\n";
