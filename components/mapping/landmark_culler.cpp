@@ -1,6 +1,5 @@
 #include "components/mapping/landmark_culler.hpp"
 
-#include <algorithm>
 #include <cstdint>
 #include <iterator>
 #include <stdexcept>
@@ -19,7 +18,6 @@ LandmarkCuller::Options readOptions(Parameters& p) {
       p.get<double>("min_found_ratio", defaults.min_found_ratio),
       p.get<int>("min_observations", defaults.min_observations),
       p.get<int>("watch_keyframes", defaults.watch_keyframes),
-      p.get<int>("failing_visible", defaults.failing_visible),
   };
 }
 
@@ -41,7 +39,6 @@ LandmarkCuller::LandmarkCuller(const Options& options,
   require(options_.min_found_ratio >= 0 && options_.min_found_ratio <= 1, "min_found_ratio", "in [0, 1]");
   require(options_.min_observations >= 1, "min_observations", "at least 1");
   require(options_.watch_keyframes >= 1, "watch_keyframes", "at least 1");
-  require(options_.failing_visible >= 1, "failing_visible", "at least 1");
 }
 
 DataSetChange LandmarkCuller::decide(const LandmarkCullingInput& in) {
@@ -80,24 +77,11 @@ DataSetChange LandmarkCuller::decide(const LandmarkCullingInput& in) {
     it = stop ? watched_.erase(it) : std::next(it);
   }
 
-  const std::size_t recent = change.remove_landmarks.size();
-  std::size_t failing = 0;
-  for (const LandmarkId landmark : in.updated) {
-    const MapPoint* point = in.map->points.find(landmark);
-    if (!point || watched_.contains(landmark)) continue;  // gone, or still judged by the rules above
-    if (point->landmark.visible_count >= static_cast<std::uint32_t>(options_.failing_visible) &&
-        point->landmark.foundRatio() < options_.min_found_ratio) {
-      change.remove_landmarks.push_back(landmark);
-      ++failing;
-    }
-  }
-  std::sort(change.remove_landmarks.begin(), change.remove_landmarks.end());
-  change.remove_landmarks.erase(std::unique(change.remove_landmarks.begin(), change.remove_landmarks.end()),
-                                change.remove_landmarks.end());
-  change.reason = "removed " + std::to_string(recent) + " recent landmarks (" + std::to_string(low_ratio) +
-                  " found ratio, " + std::to_string(few_observations) + " observations) and " +
-                  std::to_string(failing) + " failing ones; released " + std::to_string(released) +
-                  ", gone " + std::to_string(gone) + ", watching " + std::to_string(watched_.size());
+  // The watch list is ordered by id, so remove_landmarks already is.
+  change.reason = "removed " + std::to_string(change.remove_landmarks.size()) + " recent landmarks (" +
+                  std::to_string(low_ratio) + " found ratio, " + std::to_string(few_observations) +
+                  " observations); released " + std::to_string(released) + ", gone " + std::to_string(gone) +
+                  ", watching " + std::to_string(watched_.size());
   return change;
 }
 

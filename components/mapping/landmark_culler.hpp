@@ -8,21 +8,13 @@
 //   parameters: min_found_ratio (0.25: matched / predicted visible in tracking), min_observations (3
 //               keyframes; ORB-SLAM2 asks for 3 in monocular, and with depth counts an observation with
 //               right_u twice, so there two keyframes with depth suffice), watch_keyframes (3: keyframes a
-//               landmark stays on probation), failing_visible (20 frames).
+//               landmark stays on probation).
 //
 // Each created landmark is watched from the call that reports it; its age is the number of keyframes since
 // its creator (keyframe ids are dense). Per call, each watched landmark is, in this order: dropped when no
 // longer in the map; removed when its found ratio is below min_found_ratio; removed when it is at least two
 // keyframes old (it had two chances to be observed again) and observed by fewer than min_observations
 // keyframes; released when at least watch_keyframes old. A removed landmark is no longer watched.
-//
-// Beyond probation, a landmark that keeps failing is removed too: any landmark in `updated` that tracking
-// has predicted visible in at least failing_visible frames and found in fewer than min_found_ratio of them.
-// Probation alone lets a point on a moving object (a person walking past) or on something since removed
-// outlive its three keyframes when the object stood still or stayed in view that long; afterwards the point
-// floats where the object was, is predicted visible in every frame looking that way and is never found
-// again. ORB-SLAM2 leaves such points to local BA's outlier removal, which only sees keyframes that
-// observe them.
 //
 // Not thread-safe: the watch list is the component's state, updated by every call.
 #pragma once
@@ -44,7 +36,6 @@ class LandmarkCuller : public DMComponent<LandmarkCullingInput> {
     double min_found_ratio = 0.25;
     int min_observations = 3;
     int watch_keyframes = 3;
-    int failing_visible = 20;
   };
   // Both throw ConfigError naming the key for an out-of-range value.
   explicit LandmarkCuller(const Options& options);

@@ -67,8 +67,6 @@ struct LandmarkCullingInput {
   // Landmarks created since the previous call (by tracking's depth or by triangulation), with the keyframe
   // that created them; the culler watches them from now on.
   std::vector<std::pair<LandmarkId, SampleId>> created;
-  // Landmarks whose found/visible counts tracking updated with this keyframe, watched or not.
-  std::vector<LandmarkId> updated;
 };
 
 // Culling of redundant keyframes (DM), called once per new keyframe when mapping is otherwise idle.

@@ -85,8 +85,6 @@ void LocalMapper::process(const MapChange& change, const std::function<bool()>& 
   for (const KeyframeInsertion& insertion : change.insertions)
     for (const NewLandmark& created : insertion.created)
       created_.emplace_back(created.landmark.id, insertion.sample.id);
-  for (const LandmarkStatistics& statistics : change.statistics)
-    updated_.push_back(statistics.landmark);
   if (change.insertions.empty()) return;  // statistics only: nothing to map
 
   KeyframeMappingReport report;
@@ -132,7 +130,6 @@ void LocalMapper::process(const MapChange& change, const std::function<bool()>& 
 void LocalMapper::cullLandmarks(SampleId keyframe, KeyframeMappingReport& report) {
   if (!slots_.landmark_culler) {
     created_.clear();
-    updated_.clear();
     return;
   }
   const auto snapshot = slots_.store->snapshot();
@@ -141,8 +138,6 @@ void LocalMapper::cullLandmarks(SampleId keyframe, KeyframeMappingReport& report
   input.current_keyframe = keyframe;
   input.created = std::move(created_);
   created_.clear();
-  input.updated = std::move(updated_);
-  updated_.clear();
   const DataSetChange decision = slots_.landmark_culler->decide(input);
   if (decision.remove_landmarks.empty()) return;
   MapChange change;

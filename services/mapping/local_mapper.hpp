@@ -130,7 +130,6 @@ class LocalMapper {
   IdAllocator<LandmarkId>& landmark_ids_;
   std::atomic<bool> interrupt_{false};
   Created created_;  // landmarks created since the last culling, for the landmark culler's watch list
-  std::vector<LandmarkId> updated_;  // landmarks whose tracking statistics arrived since the last culling
 
   mutable std::mutex reports_mutex_;
   std::deque<KeyframeMappingReport> reports_;

@@ -141,25 +141,6 @@ TEST(LandmarkCuller, ReportsRemovalsSortedWithCountsPerRule) {
   EXPECT_EQ(culler.watched(), 1u);  // landmark 2, created by the current keyframe
 }
 
-TEST(LandmarkCuller, RemovesLandmarksThatKeepFailingLongAfterProbation) {
-  // Not watched (released long ago): 5 was found 4 times in 30 predictions (a point left floating where a
-  // person walked past), 6 as rarely but predicted only 12 times so far, 7 is a healthy point, 8 fails but
-  // tracking did not report it this time.
-  const KeyframeMap map = mapOf({{5, 4, 30, 4}, {6, 4, 12, 1}, {7, 5, 40, 35}, {8, 4, 30, 2}});
-  LandmarkCuller culler(LandmarkCuller::Options{});
-  LandmarkCullingInput input = inputFor(map, 40);
-  input.updated = {LandmarkId(7), LandmarkId(6), LandmarkId(5), LandmarkId(99)};  // 99 has left the map
-  const DataSetChange change = culler.decide(input);
-  EXPECT_EQ(removed(change), (std::vector<std::uint64_t>{5}));
-  EXPECT_NE(change.reason.find("and 1 failing"), std::string::npos) << change.reason;
-
-  // A landmark still on probation is judged by the recent rules only, and removed once.
-  LandmarkCuller watching(LandmarkCuller::Options{});
-  LandmarkCullingInput both = inputFor(map, 40, {{LandmarkId(5), SampleId(40)}});
-  both.updated = {LandmarkId(5)};
-  EXPECT_EQ(removed(watching.decide(both)), (std::vector<std::uint64_t>{5}));
-}
-
 TEST(LandmarkCuller, RefusesMissingInputs) {
   LandmarkCuller culler(LandmarkCuller::Options{});
   const KeyframeMap map = mapOf({});
@@ -173,7 +154,7 @@ TEST(LandmarkCuller, RefusesMissingInputs) {
 
 TEST(LandmarkCuller, ParametersAreReadAndBadValuesRejectedNamingTheKey) {
   for (const char* yaml : {"{min_found_ratio: -0.1}", "{min_found_ratio: 1.5}", "{min_observations: 0}",
-                           "{watch_keyframes: 0}", "{failing_visible: 0}"}) {
+                           "{watch_keyframes: 0}"}) {
     Parameters parameters(YAML::Load(yaml), "mapping.landmark_culling");
     const std::string key = YAML::Load(yaml).begin()->first.as<std::string>();
     try {

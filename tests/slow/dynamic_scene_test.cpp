@@ -87,7 +87,8 @@ TEST(DynamicScene, MoversCorruptNeitherPoseNorMapNorLoopClosure) {
   for (const auto& loop : moving.run.loop_closures)
     EXPECT_LE(loop.correction_m, 0.05) << "loop " << loop.current.value << " <-> " << loop.loop.value;
   // Movers pass the camera for a third of the sequence; what they leave in the map must stay a tiny share of
-  // it: the recent-landmark culler catches nearly all of it, landmarks that keep failing go later.
+  // it: a point on a mover is found only while the mover stands where it was seen, so the recent-landmark
+  // culler's found ratio removes it during its probation.
   EXPECT_LE(static_cast<double>(moving.free_space_points),
             0.001 * static_cast<double>(moving.run.map->value.points.size()));
   EXPECT_EQ(moving.run.counters.loops_refused, 0u);
