@@ -2,8 +2,9 @@
 # Accuracy of one build over every sequence modslam is developed on, for before/after comparisons: the
 # synthetic sequences it renders itself (RGB-D loop at noise 1 and 3, figure8, stereo loop, the loop with
 # moving people) and the shared real clips when present (7-Scenes RGB-D, EuRoC stereo, KITTI stereo). Each
-# runs REPEATS times (default 1) with the given modslam_run flags (default --sequential, the deterministic
-# mode, so two builds are compared on what they compute, not on how the machine was loaded).
+# runs REPEATS times (default 1) with the given modslam_run flags (without `--`: --sequential, the
+# deterministic mode, so two builds are compared on what they compute, not on how the machine was loaded; a
+# bare `--` runs modslam_run's default, paced).
 # The table: frames with a pose, keyframes, loops closed, final and online ATE RMSE (SE3; Sim3 for KITTI,
 # whose ground truth disagrees with its images in scale by about 5%), each the median over the repeats.
 # Usage: [REPEATS=N] [ONLY=regex] bench/accuracy_suite.sh [BUILD_DIR] [OUT_DIR] [-- modslam_run flags...]
@@ -13,9 +14,11 @@ build=build/release
 out=""
 if [ $# -gt 0 ] && [ "$1" != "--" ]; then build=$1; shift; fi
 if [ $# -gt 0 ] && [ "$1" != "--" ]; then out=$1; shift; fi
-[ "${1:-}" = "--" ] && shift
-flags=("$@")
-[ ${#flags[@]} -gt 0 ] || flags=(--sequential)
+flags=(--sequential)
+if [ "${1:-}" = "--" ]; then
+  shift
+  flags=("$@")  # may be empty: modslam_run's default (paced)
+fi
 bin=$build/bin
 out=${out:-$build/bench/accuracy}
 shared=../shared/data
@@ -60,7 +63,7 @@ for run in "${selected[@]}"; do
   [ -f "$gt" ] || gt=$dataset/groundtruth_cam0_tum.txt
   for repeat in $(seq 1 "$repeats"); do
     dir=$out/$name.$repeat
-    "$bin/modslam_run" --config "$config" --dataset "$dataset" --out "$dir" --log-level warn "${flags[@]}" \
+    "$bin/modslam_run" --config "$config" --dataset "$dataset" --out "$dir" --log-level warn ${flags[@]+"${flags[@]}"} \
       >"$dir.log" 2>&1 || echo "note: $name run $repeat exited with $? (see $dir.log)"
     sim3=()
     [ "$alignment" = sim3 ] && sim3=(--sim3)
@@ -71,10 +74,10 @@ for run in "${selected[@]}"; do
   done
 done
 
-python3 - "$out" "$repeats" "${flags[*]}" "${selected[@]}" <<'PY'
+python3 - "$out" "$repeats" "${flags[*]:-}" "${selected[@]}" <<'PY'
 import json, statistics, sys
 out, repeats, flags = sys.argv[1], int(sys.argv[2]), sys.argv[3]
-print(f"modslam_run {flags}; median of {repeats} run(s)")
+print(f"modslam_run {flags or '(default: paced)'}; median of {repeats} run(s)")
 print(f"| sequence | frames with a pose | keyframes | loops | final ATE cm | online ATE cm |")
 print(f"|---|---|---|---|---|---|")
 def load(path):
