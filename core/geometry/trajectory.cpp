@@ -50,4 +50,12 @@ void writeTumTrajectory(const Trajectory& trajectory, const std::filesystem::pat
   }
 }
 
+double pathLength(const Trajectory& trajectory) {
+  double length = 0;
+  for (std::size_t i = 1; i < trajectory.size(); ++i)
+    length +=
+        (trajectory[i].T_world_camera.translation() - trajectory[i - 1].T_world_camera.translation()).norm();
+  return length;
+}
+
 }  // namespace modslam

@@ -27,4 +27,7 @@ class TrajectoryFileError : public std::runtime_error {
 Trajectory readTumTrajectory(const std::filesystem::path& path);
 void writeTumTrajectory(const Trajectory& trajectory, const std::filesystem::path& path);
 
+// Sum of the distances between consecutive positions.
+double pathLength(const Trajectory& trajectory);
+
 }  // namespace modslam

@@ -130,12 +130,4 @@ Trajectory makeSyntheticTrajectory(TrajectoryKind kind, int frames, double fps) 
   return trajectory;
 }
 
-double pathLength(const Trajectory& trajectory) {
-  double length = 0;
-  for (std::size_t i = 1; i < trajectory.size(); ++i)
-    length +=
-        (trajectory[i].T_world_camera.translation() - trajectory[i - 1].T_world_camera.translation()).norm();
-  return length;
-}
-
 }  // namespace modslam::synthetic

@@ -24,7 +24,4 @@ std::string trajectoryKindName(TrajectoryKind kind);
 // `frames` poses (at least 2) of T_world_camera, stamps 0, 1/fps, 2/fps, ...
 Trajectory makeSyntheticTrajectory(TrajectoryKind kind, int frames, double fps);
 
-// Sum of the distances between consecutive positions.
-double pathLength(const Trajectory& trajectory);
-
 }  // namespace modslam::synthetic

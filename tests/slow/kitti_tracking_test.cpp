@@ -20,14 +20,6 @@ namespace {
 
 const std::filesystem::path kClip = std::filesystem::path(MODSLAM_SHARED_DATA_DIR) / "kitti_vo_seq2_51";
 
-double pathLength(const Trajectory& trajectory) {
-  double length = 0;
-  for (std::size_t i = 1; i < trajectory.size(); ++i)
-    length +=
-        (trajectory[i].T_world_camera.translation() - trajectory[i - 1].T_world_camera.translation()).norm();
-  return length;
-}
-
 TEST(KittiTracking, EveryFrameTrackedWithinOnePercentOfThePath) {
   if (!std::filesystem::exists(kClip / "sequences" / "00" / "times.txt"))
     GTEST_SKIP() << "shared KITTI clip not found at " << kClip << " (set MODSLAM_SHARED_DATA_DIR); skipping";
