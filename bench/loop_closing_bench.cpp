@@ -72,7 +72,7 @@ struct LoopScene {
       if (k == kKeyframes - 1) truth_current_candidate = truth.inverse() * ringPose(0, radius);
 
       auto features = std::make_shared<FeatureSet>();
-      features->descriptor_kind = std::string(kOrbDescriptorKind);
+      features->descriptor_kind = kOrbDescriptorKind;
       features->pyramid = ScalePyramid::make(8, 1.2f);
       KeyframeInsertion in;
       std::vector<int> rows;

@@ -4,6 +4,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "components/features/orb_descriptor.hpp"
 #include "components/tracking/pose_optimizer.hpp"
 
 namespace modslam {
@@ -29,7 +30,7 @@ Scene makeScene(int points, double outlier_ratio) {
   Vector6d xi;
   xi << 0.03, -0.03, 0.02, 0.02, 0.04, -0.01;  // ~5 cm, ~3 deg
   scene.initial = scene.T_world_camera * SE3::exp(xi);
-  scene.features.descriptor_kind = "orb256";
+  scene.features.descriptor_kind = kOrbDescriptorKind;
   scene.features.pyramid = ScalePyramid::make(8, 1.2f);
   for (int i = 0; i < points; ++i) {
     const Eigen::Vector2d pixel(10 + unit(rng) * 620, 10 + unit(rng) * 460);

@@ -11,6 +11,7 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "components/features/orb_descriptor.hpp"
 #include "components/features/orb_extractor.hpp"
 #include "components/features/stereo_depth_association.hpp"
 
@@ -58,7 +59,7 @@ FeatureSet openCvOrb(const cv::Mat& image) {
   std::vector<cv::KeyPoint> keypoints;
   FeatureSet features;
   cv::ORB::create(1000, 1.2f, 8)->detectAndCompute(image, cv::noArray(), keypoints, features.descriptors);
-  features.descriptor_kind = "orb256";
+  features.descriptor_kind = kOrbDescriptorKind;
   features.pyramid = ScalePyramid::make(8, 1.2f);
   for (const cv::KeyPoint& kp : keypoints) {
     Keypoint k;

@@ -16,11 +16,12 @@
 #include <opencv2/core.hpp>
 
 #include "core/correspondence/correspondences.hpp"
+#include "core/entities/descriptor.hpp"
 
 namespace modslam {
 
-inline constexpr std::string_view kOrbDescriptorKind = "orb256";
 inline constexpr int kOrbDescriptorBytes = 32;
+inline const DescriptorKind kOrbDescriptorKind{"orb256", 8 * kOrbDescriptorBytes, DescriptorMetric::kHamming};
 
 // Hamming distance between two 32-byte descriptors. Inline because matchers call it in their innermost loop.
 // std::popcount on the four 64-bit words is one POPCNT instruction each where the CPU has one: natively on

@@ -354,7 +354,7 @@ OrbExtraction OrbExtractor::extractWithPyramid(const ImageFeatureInput& input) {
   OrbExtraction result;
   FeatureSet& features = result.features;
   std::vector<cv::Mat>& pyramid = result.pyramid;
-  features.descriptor_kind = std::string(kOrbDescriptorKind);
+  features.descriptor_kind = kOrbDescriptorKind;
   features.pyramid = scales_;
   features.descriptors.create(0, kOrbDescriptorBytes, CV_8UC1);
   if (grey.empty()) return result;

@@ -75,8 +75,8 @@ void checkFeatures(const FeatureSet* features, const char* which) {
   const std::string prefix = std::string("stereo depth association: ") + which + " features ";
   if (!features) throw std::invalid_argument(prefix + "missing");
   if (features->descriptor_kind != kOrbDescriptorKind)
-    throw std::invalid_argument(prefix + "have descriptor kind '" + features->descriptor_kind + "', not '" +
-                                std::string(kOrbDescriptorKind) + "'");
+    throw std::invalid_argument(prefix + "have descriptor kind '" + features->descriptor_kind.name + "', not '" +
+                                kOrbDescriptorKind.name + "'");
   const cv::Mat& d = features->descriptors;
   if (d.rows != static_cast<int>(features->size()) ||
       (features->size() > 0 && (d.type() != CV_8UC1 || d.cols != kOrbDescriptorBytes)))

@@ -89,8 +89,8 @@ CorrespondenceSet<C1FeatureFeature> EpipolarMatcher::match(const EpipolarMatchIn
   const FeatureSet& f1 = *in.features1;
   const FeatureSet& f2 = *in.features2;
   if (f1.descriptor_kind != kOrbDescriptorKind || f2.descriptor_kind != kOrbDescriptorKind)
-    throw std::invalid_argument("epipolar_matcher: descriptors are '" + f1.descriptor_kind + "' and '" +
-                                f2.descriptor_kind + "', expected '" + std::string(kOrbDescriptorKind) + "'");
+    throw std::invalid_argument("epipolar_matcher: descriptors are '" + f1.descriptor_kind.name + "' and '" +
+                                f2.descriptor_kind.name + "', expected '" + kOrbDescriptorKind.name + "'");
   CorrespondenceSet<C1FeatureFeature> out;
   const PinholeCamera& camera = *in.camera;
   const ScalePyramid& pyramid2 = f2.pyramid;

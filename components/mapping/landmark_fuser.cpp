@@ -61,8 +61,8 @@ CorrespondenceSet<C2FeatureLandmark> LandmarkFuser::match(const LandmarkFusionIn
     throw std::invalid_argument("projection_fuser: features, camera and candidates are required");
   const FeatureSet& features = *in.features;
   if (features.descriptor_kind != kOrbDescriptorKind)
-    throw std::invalid_argument("projection_fuser: descriptors are '" + features.descriptor_kind +
-                                "', expected '" + std::string(kOrbDescriptorKind) + "'");
+    throw std::invalid_argument("projection_fuser: descriptors are '" + features.descriptor_kind.name +
+                                "', expected '" + kOrbDescriptorKind.name + "'");
   const PinholeCamera& camera = *in.camera;
   const ScalePyramid& pyramid = features.pyramid;
   const SE3 T_camera_world = in.T_world_camera.inverse();

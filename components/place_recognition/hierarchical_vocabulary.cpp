@@ -335,8 +335,8 @@ WordId HierarchicalVocabulary::quantise(const std::uint8_t* descriptor) const {
 
 FeatureSet HierarchicalVocabulary::extract(const FeatureSet& features) {
   if (features.descriptor_kind != kOrbDescriptorKind)
-    throw std::invalid_argument("dbow2_vocabulary: descriptors are '" + features.descriptor_kind +
-                                "', expected '" + std::string(kOrbDescriptorKind) + "'");
+    throw std::invalid_argument("dbow2_vocabulary: descriptors are '" + features.descriptor_kind.name +
+                                "', expected '" + kOrbDescriptorKind.name + "'");
   const cv::Mat& d = features.descriptors;
   if (d.rows != static_cast<int>(features.size()) ||
       (d.rows > 0 && (d.type() != CV_8UC1 || d.cols != kOrbDescriptorBytes)))

@@ -110,8 +110,8 @@ IncrementalVocabulary::IncrementalVocabulary(Parameters& parameters)
 
 void IncrementalVocabulary::checkInput(const FeatureSet& features) const {
   if (features.descriptor_kind != kOrbDescriptorKind)
-    throw std::invalid_argument("incremental_vocabulary: descriptors are '" + features.descriptor_kind +
-                                "', expected '" + std::string(kOrbDescriptorKind) + "'");
+    throw std::invalid_argument("incremental_vocabulary: descriptors are '" + features.descriptor_kind.name +
+                                "', expected '" + kOrbDescriptorKind.name + "'");
   const cv::Mat& d = features.descriptors;
   if (d.rows != static_cast<int>(features.size()) ||
       (d.rows > 0 && (d.type() != CV_8UC1 || d.cols != kOrbDescriptorBytes)))

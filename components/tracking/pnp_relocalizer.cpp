@@ -143,8 +143,8 @@ SamplePoseEstimate PnpRelocalizer::estimate(const RelocalizationInput& input) {
       continue;
     }
     if (candidate.features->descriptor_kind != frame.descriptor_kind) {
-      outcome.problem = "descriptor kind '" + candidate.features->descriptor_kind +
-                        "' differs from the frame's '" + frame.descriptor_kind + "'";
+      outcome.problem = "descriptor kind '" + candidate.features->descriptor_kind.name +
+                        "' differs from the frame's '" + frame.descriptor_kind.name + "'";
       consider();
       continue;
     }

@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include "core/entities/descriptor.hpp"
 #include "core/entities/ids.hpp"
 
 namespace modslam {
@@ -33,12 +34,12 @@ struct ScalePyramid {
 };
 
 struct FeatureSet {
-  // Which extractor produced the descriptors, e.g. "orb256". A matcher checks it so an F component is always
-  // paired with the C1 matcher that understands its descriptors.
-  std::string descriptor_kind;
+  // What the descriptor rows are (name, length in bits, metric). Components that compare descriptors read
+  // the length and metric from here, and refuse a kind they cannot handle at start-up (Component).
+  DescriptorKind descriptor_kind;
   ScalePyramid pyramid;
   std::vector<Keypoint> keypoints;
-  cv::Mat descriptors;  // one row per keypoint
+  cv::Mat descriptors;  // one row per keypoint; binary kinds: CV_8UC1, descriptor_kind.bytes() columns
 
   // Filled by a depth-association F component; same length as keypoints once present.
   std::vector<float> depth;    // metres along z; <= 0 means none

@@ -13,6 +13,7 @@
 #include <concepts>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -84,6 +85,15 @@ struct DataSetChange {
 class Component {
  public:
   virtual ~Component() = default;
+
+  // The descriptor contract, checked once when a composition is assembled, never at frame 500. An extractor
+  // names the descriptors it produces; every component that compares descriptors says why it cannot work
+  // with a kind (an empty string: it can). The pipeline refuses to start on the first refusal.
+  virtual std::optional<DescriptorKind> producedDescriptors() const { return std::nullopt; }
+  virtual std::string descriptorRefusal(const DescriptorKind& kind) const {
+    (void)kind;
+    return {};
+  }
 };
 
 template <class Input, XOutput Output = SamplePoseEstimate>

@@ -33,7 +33,7 @@ class Scene {
     T_world_camera1 = SE3(so3Exp(Eigen::Vector3d(0.05, -0.1, 0.02)), Eigen::Vector3d(0.3, -0.2, 0.1));
     T_world_camera2 = T_world_camera1 * T_1_2;
     for (FeatureSet* f : {&features1, &features2}) {
-      f->descriptor_kind = std::string(kOrbDescriptorKind);
+      f->descriptor_kind = kOrbDescriptorKind;
       f->pyramid = ScalePyramid::make(8, 1.2f);
     }
     // Keyframe-2 distractors first, so true pairs do not share indices.
@@ -356,7 +356,7 @@ TEST(EpipolarMatcher, NoBaselineNoMatches) {
 
 TEST(EpipolarMatcher, RefusesForeignDescriptors) {
   Scene scene(11, Scene::defaultMotion(), 10, 0);
-  scene.features2.descriptor_kind = "sift128";
+  scene.features2.descriptor_kind = DescriptorKind{"sift128", 128, DescriptorMetric::kHamming};
   EpipolarMatcher matcher(EpipolarMatcher::Options{});
   EXPECT_THROW(matcher.match(scene.input()), std::invalid_argument);
 }

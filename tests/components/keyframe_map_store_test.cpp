@@ -1,3 +1,4 @@
+#include "components/features/orb_descriptor.hpp"
 #include "components/storage/keyframe_map_store.hpp"
 
 #include <algorithm>
@@ -750,7 +751,7 @@ constexpr int kDescriptorFlips[5][2] = {{14, 126}, {0, 0}, {0, 2}, {2, 6}, {6, 1
 
 std::shared_ptr<FeatureSet> describedFeatures(int keyframe) {
   auto features = std::make_shared<FeatureSet>();
-  features->descriptor_kind = "orb256";
+  features->descriptor_kind = kOrbDescriptorKind;
   features->pyramid = ScalePyramid::make(8, 1.2f);
   features->keypoints.resize(kFeatures);
   for (auto& k : features->keypoints)

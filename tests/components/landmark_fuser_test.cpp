@@ -29,7 +29,7 @@ using Descriptor = std::array<std::uint8_t, 32>;
 class Scene {
  public:
   explicit Scene(unsigned seed = 1) : rng_(seed) {
-    features.descriptor_kind = std::string(kOrbDescriptorKind);
+    features.descriptor_kind = kOrbDescriptorKind;
     features.pyramid = ScalePyramid::make(8, 1.2f);
   }
   Scene(const Scene&) = delete;
@@ -355,7 +355,7 @@ TEST(LandmarkFuser, RefusesMissingInputsAndForeignDescriptors) {
   scene.candidates[0].descriptor = nullptr;
   EXPECT_THROW(fuser.match(scene.input()), std::invalid_argument);
   scene.candidates[0].descriptor = scene.features.descriptors.ptr<std::uint8_t>(0);
-  scene.features.descriptor_kind = "sift128";
+  scene.features.descriptor_kind = DescriptorKind{"sift128", 128, DescriptorMetric::kHamming};
   EXPECT_THROW(fuser.match(scene.input()), std::invalid_argument);
 }
 

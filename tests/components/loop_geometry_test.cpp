@@ -64,7 +64,7 @@ KeyframeInsertion keyframeSeeing(SampleId id, const SE3& truth, const SE3& map_p
                                  std::uint64_t first_landmark, std::mt19937& rng) {
   std::normal_distribution<double> noise(0.0, 1.0);
   auto features = std::make_shared<FeatureSet>();
-  features->descriptor_kind = std::string(kOrbDescriptorKind);
+  features->descriptor_kind = kOrbDescriptorKind;
   features->pyramid = ScalePyramid::make(8, 1.2f);
   features->descriptors = descriptors.clone();
   KeyframeInsertion in;

@@ -106,7 +106,7 @@ TEST(OrbExtractor, MeetsRequestedCountAndSpreadsFeaturesOverTheImage) {
 
   EXPECT_GE(f.size(), 900u);
   EXPECT_LE(f.size(), 1000u);
-  EXPECT_EQ(f.descriptor_kind, "orb256");
+  EXPECT_EQ(f.descriptor_kind, kOrbDescriptorKind);
   EXPECT_EQ(f.pyramid.levels, 8);
   EXPECT_FLOAT_EQ(f.pyramid.scale_factor, 1.2f);
   ASSERT_EQ(f.descriptors.rows, static_cast<int>(f.size()));

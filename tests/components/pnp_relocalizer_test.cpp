@@ -1,3 +1,4 @@
+#include "components/features/orb_descriptor.hpp"
 #include "components/tracking/pnp_relocalizer.hpp"
 
 #include <algorithm>
@@ -73,7 +74,7 @@ RelocScene makeRelocScene(const RelocSpec& spec) {
       T_world_keyframe * SE3(so3Exp(Eigen::Vector3d(0.02, -0.15, 0.03)), Eigen::Vector3d(0.25, -0.05, 0.1));
 
   const int keyframe_features = spec.landmarks + 100;  // the last 100 have no landmark
-  scene.keyframe.descriptor_kind = "orb256";
+  scene.keyframe.descriptor_kind = kOrbDescriptorKind;
   scene.keyframe.pyramid = pyramid;
   scene.keyframe.descriptors = randomDescriptors(keyframe_features, rng);
   std::vector<Eigen::Vector3d> world_points;
@@ -125,7 +126,7 @@ RelocScene makeRelocScene(const RelocSpec& spec) {
   }
   std::shuffle(features.begin(), features.end(), rng);
 
-  scene.frame.descriptor_kind = "orb256";
+  scene.frame.descriptor_kind = kOrbDescriptorKind;
   scene.frame.pyramid = pyramid;
   scene.frame.descriptors = cv::Mat(static_cast<int>(features.size()), 32, CV_8UC1);
   for (std::size_t i = 0; i < features.size(); ++i) {
@@ -244,7 +245,7 @@ TEST(PnpRelocalizer, NeedsMoreInliersWhenTheFrameHasMoreFeatures) {
 
 TEST(PnpRelocalizer, RejectsCandidatesWithOtherDescriptors) {
   RelocScene scene = makeRelocScene({.seed = 6});
-  scene.keyframe.descriptor_kind = "brief";
+  scene.keyframe.descriptor_kind = DescriptorKind{"brief", 128, DescriptorMetric::kHamming};
   PnpRelocalizer relocalizer(PnpRelocalizer::Options{});
   const auto estimate = relocalizer.estimate(scene.input({scene.candidate(5)}));
   EXPECT_FALSE(estimate.valid);

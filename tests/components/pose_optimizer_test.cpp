@@ -1,3 +1,4 @@
+#include "components/features/orb_descriptor.hpp"
 #include "components/tracking/pose_optimizer.hpp"
 
 #include <cmath>
@@ -48,7 +49,7 @@ Scene makeScene(const SceneSpec& spec) {
   std::normal_distribution<double> gauss(0.0, 1.0);
   std::uniform_int_distribution<int> octave(0, 7);
   scene.T_world_camera = SE3(so3Exp(Eigen::Vector3d(0.1, -0.3, 0.05)), Eigen::Vector3d(1.0, -0.5, 2.0));
-  scene.features.descriptor_kind = "orb256";
+  scene.features.descriptor_kind = kOrbDescriptorKind;
   scene.features.pyramid = ScalePyramid::make(8, 1.2f);
 
   for (int i = 0; i < spec.points; ++i) {

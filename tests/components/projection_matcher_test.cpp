@@ -39,7 +39,7 @@ class Scene {
  public:
   explicit Scene(unsigned seed, int visible = 300, int distractors = 150) : rng_(seed) {
     T_world_camera = SE3(so3Exp(Eigen::Vector3d(0.05, -0.1, 0.02)), Eigen::Vector3d(0.3, -0.2, 0.1));
-    features.descriptor_kind = std::string(kOrbDescriptorKind);
+    features.descriptor_kind = kOrbDescriptorKind;
     features.pyramid = ScalePyramid::make(8, 1.2f);
     std::uniform_int_distribution<int> octave(0, 7), flips(0, 5);
     for (int i = 0; i < visible; ++i) {

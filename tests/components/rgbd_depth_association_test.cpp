@@ -1,3 +1,4 @@
+#include "components/features/orb_descriptor.hpp"
 #include "components/features/rgbd_depth_association.hpp"
 
 #include <algorithm>
@@ -31,7 +32,7 @@ RgbdCamera makeCamera() {
 // Keypoints at the given raw pixels, with the camera's undistorted positions.
 FeatureSet makeFeatures(const PinholeCamera& camera, const std::vector<Eigen::Vector2f>& raw) {
   FeatureSet features;
-  features.descriptor_kind = "orb256";
+  features.descriptor_kind = kOrbDescriptorKind;
   features.pyramid = ScalePyramid::make(8, 1.2f);
   for (const Eigen::Vector2f& pixel : raw) {
     Keypoint kp;

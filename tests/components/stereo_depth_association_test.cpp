@@ -1,3 +1,4 @@
+#include "components/features/orb_descriptor.hpp"
 #include "components/features/stereo_depth_association.hpp"
 
 #include <algorithm>
@@ -101,7 +102,7 @@ StereoPair makePair(std::uint64_t seed) {
 
 FeatureSet toFeatureSet(const std::vector<cv::KeyPoint>& keypoints, const cv::Mat& descriptors) {
   FeatureSet features;
-  features.descriptor_kind = "orb256";
+  features.descriptor_kind = kOrbDescriptorKind;
   features.pyramid = ScalePyramid::make(8, 1.2f);
   for (const cv::KeyPoint& kp : keypoints) {
     Keypoint k;
@@ -231,7 +232,7 @@ TEST(StereoDepthAssociation, RejectsInconsistentInput) {
   EXPECT_THROW(association.extract({nullptr, &right, pair.left, pair.right, &camera}), std::invalid_argument);
   EXPECT_THROW(association.extract({&left, &right, pair.left, pair.right, nullptr}), std::invalid_argument);
   FeatureSet other_kind = right;
-  other_kind.descriptor_kind = "sift128";
+  other_kind.descriptor_kind = DescriptorKind{"sift128", 128, DescriptorMetric::kHamming};
   EXPECT_THROW(association.extract({&left, &other_kind, pair.left, pair.right, &camera}),
                std::invalid_argument);
   FeatureSet deep_octave = left;
@@ -249,7 +250,7 @@ TEST(StereoDepthAssociation, RejectsInconsistentInput) {
 
   // No features on one side is not an error: nothing gets depth.
   FeatureSet empty;
-  empty.descriptor_kind = "orb256";
+  empty.descriptor_kind = kOrbDescriptorKind;
   const FeatureSet result = association.extract({&left, &empty, pair.left, pair.right, &camera});
   ASSERT_EQ(result.depth.size(), left.size());
   EXPECT_TRUE(std::all_of(result.depth.begin(), result.depth.end(), [](float d) { return d == -1.0f; }));

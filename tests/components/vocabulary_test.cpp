@@ -48,7 +48,7 @@ cv::Mat flipped(const cv::Mat& d, int row, int flips, std::mt19937& rng) {
 
 FeatureSet featureSet(const cv::Mat& descriptors) {
   FeatureSet f;
-  f.descriptor_kind = std::string(kOrbDescriptorKind);
+  f.descriptor_kind = kOrbDescriptorKind;
   f.keypoints.resize(descriptors.rows);
   f.descriptors = descriptors.clone();
   return f;
@@ -373,7 +373,7 @@ TEST(HierarchicalVocabulary, RefusesDescriptorsItDoesNotUnderstand) {
   HierarchicalVocabulary vocabulary = smallTrainedVocabulary();
   std::mt19937 rng(1);
   FeatureSet features = featureSet(randomDescriptors(3, rng));
-  features.descriptor_kind = "sift128";
+  features.descriptor_kind = DescriptorKind{"sift128", 128, DescriptorMetric::kHamming};
   EXPECT_THROW(vocabulary.extract(features), std::invalid_argument);
   FeatureSet with_words = featureSet(randomDescriptors(1, rng));
   with_words.words = {WordId(vocabulary.wordCount())};

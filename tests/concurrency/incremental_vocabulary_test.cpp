@@ -17,7 +17,7 @@ namespace {
 
 FeatureSet randomFeatures(int rows, std::mt19937& rng) {
   FeatureSet f;
-  f.descriptor_kind = std::string(kOrbDescriptorKind);
+  f.descriptor_kind = kOrbDescriptorKind;
   f.keypoints.resize(rows);
   f.descriptors.create(rows, kOrbDescriptorBytes, CV_8UC1);
   for (int r = 0; r < rows; ++r)

@@ -24,7 +24,7 @@ class GridExtractor : public ExtractorSlot {
             "cells", 4, [](const int& v) { return v > 0; }, "a positive number")) {}
   FeatureSet extract(const GreyImage& image) override {
     FeatureSet set;
-    set.descriptor_kind = "grid";
+    set.descriptor_kind = DescriptorKind{"grid", 128, DescriptorMetric::kHamming};
     set.keypoints.resize(static_cast<std::size_t>(cells_ * image.width));
     return set;
   }

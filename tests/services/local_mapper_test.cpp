@@ -44,7 +44,7 @@ class TwoKeyframeScene {
 
   std::shared_ptr<const FeatureSet> makeFeatures(const SE3& T_world_camera) const {
     auto f = std::make_shared<FeatureSet>();
-    f->descriptor_kind = std::string(kOrbDescriptorKind);
+    f->descriptor_kind = kOrbDescriptorKind;
     f->pyramid = ScalePyramid::make(8, 1.2f);
     f->descriptors = cv::Mat(int(world.size()), 32, CV_8U);
     for (std::size_t i = 0; i < world.size(); ++i) {

@@ -97,7 +97,7 @@ struct View {
 std::shared_ptr<FeatureSet> featuresOf(const SE3& T_world_camera, const std::vector<View>& views,
                                        const cv::Mat& descriptors) {
   auto features = std::make_shared<FeatureSet>();
-  features->descriptor_kind = std::string(kOrbDescriptorKind);
+  features->descriptor_kind = kOrbDescriptorKind;
   features->pyramid = ScalePyramid::make(8, 1.2f);
   features->descriptors = cv::Mat(static_cast<int>(views.size()), kOrbDescriptorBytes, CV_8UC1);
   for (const View& view : views) {
