@@ -138,8 +138,14 @@ std::optional<Tracker::KeyframeView> Tracker::findKeyframe(SampleId id) const {
 
 std::uint32_t Tracker::foundCount(LandmarkId id) const {
   std::uint32_t found = statistics_.foundOf(id);
-  if (snapshot_)
-    if (const MapPoint* point = snapshot_->value.points.find(id)) found += point->landmark.found_count;
+  // The landmark's own count as created or last stored: from the map once it has landed, else from the
+  // waiting keyframe that created it (without it, a keyframe decision made while mapping lags would see
+  // every new landmark found once less than a prompt mapper shows it).
+  const MapPoint* point = snapshot_ ? snapshot_->value.points.find(id) : nullptr;
+  if (point)
+    found += point->landmark.found_count;
+  else if (const auto pending = pending_.find(id); pending != pending_.end())
+    found += pending->second.found_count;
   for (const InFlightKeyframe& keyframe : in_flight_)
     if (const auto it = keyframe.found.find(id); it != keyframe.found.end()) found += it->second;
   return found;
