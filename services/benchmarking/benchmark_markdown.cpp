@@ -34,7 +34,8 @@ void accuracyTable(std::ostringstream& md, const json& report) {
   const json& baselines = report["baselines"];
   const json& references = report["references"];
 
-  md << "| figure | **modslam** (final) | modslam (online) |";
+  // Online first: it is what a frame-to-frame baseline is compared with (the ratio); final is beside it.
+  md << "| figure | **modslam** (online, as published) | modslam (final, after loop closure) |";
   for (const auto& b : baselines)
     md << ' ' << b["name"].get<std::string>() << " | ratio |";
   for (const auto& r : references)
@@ -63,8 +64,8 @@ void accuracyTable(std::ostringstream& md, const json& report) {
       {"matched poses", "matched_poses", 1, 0, nullptr, nullptr},
   };
   for (const Row& row : rows) {
-    md << "| " << row.label << " | **" << show(jsonAt(final, {row.key}), row.scale, row.digits) << "** | "
-       << show(jsonAt(online, {row.key}), row.scale, row.digits) << " |";
+    md << "| " << row.label << " | **" << show(jsonAt(online, {row.key}), row.scale, row.digits) << "** | "
+       << show(jsonAt(final, {row.key}), row.scale, row.digits) << " |";
     for (const auto& b : baselines)
       md << ' ' << show(jsonAt(b, {"accuracy", row.key}), row.scale, row.digits) << " | "
          << (row.ratio_key ? ratioText(jsonAt(b, {"ratio", row.ratio_key})) : std::string()) << " |";
@@ -89,6 +90,18 @@ void accuracyTable(std::ostringstream& md, const json& report) {
          << " |";
     md << '\n';
   }
+  md << "| CPU per frame (ms; modslam: all threads' compute) | **"
+     << show(jsonAt(report, {"aggregate", "compute", "cpu_ms_per_frame"})) << "** | |";
+  for (const auto& b : baselines)
+    md << ' ' << show(jsonAt(b, {"cpu_ms_per_frame"})) << " | "
+       << ratioText(jsonAt(b, {"ratio", "cpu_per_frame"})) << " |";
+  for (std::size_t i = 0; i < references.size(); ++i)
+    md << " |";
+  md << '\n';
+  for (const auto& b : baselines)
+    md << "\nFinal (after loop closure) ATE against " << b["name"].get<std::string>() << ": "
+       << ratioText(jsonAt(b, {"ratio", "final_ate_rmse"})) << ".";
+  if (!baselines.empty()) md << '\n';
 }
 
 void latencyTable(std::ostringstream& md, const json& latency) {
@@ -157,7 +170,10 @@ std::string benchmarkMarkdown(const json& report) {
     md << "Baselines: OpenCV 4.6 odometry chained frame to frame over the same frames, run once "
           "(deterministic, "
           "unpaced, on OpenCV's own thread pool); ratio = modslam / baseline (below 1: modslam is better or "
-          "faster).\n";
+          "faster), like with like: modslam's online poses against the baseline's frame-to-frame ones, "
+          "tracking's time per frame against the baseline's, and the CPU of all of modslam's threads per "
+          "frame against the baseline's CPU per frame. The final trajectory's ratio is given below the "
+          "table.\n";
   if (report.contains("baseline_note"))
     md << "Baselines: " << report["baseline_note"].get<std::string>() << "\n";
   if (!report["references"].empty())
@@ -260,6 +276,7 @@ std::string benchmarkMarkdown(const json& report) {
 
 std::string benchmarkSummary(const json& report) {
   std::ostringstream out;
+  const json& online = jsonAt(report, {"aggregate", "accuracy", "online"});
   const json& final = jsonAt(report, {"aggregate", "accuracy", "final"});
   const json& latency = jsonAt(report, {"aggregate", "latency_ms"});
   char line[256];
@@ -277,8 +294,10 @@ std::string benchmarkSummary(const json& report) {
     std::snprintf(line, sizeof line, "%-34s %12s", label, show(ours, scale, digits).c_str());
     out << line;
     for (const auto& b : report["baselines"]) {
-      const json& theirs = std::string(baseline_key) == "frame_ms" ? jsonAt(b, {"frame_ms", "p50_ms"})
-                                                                   : jsonAt(b, {"accuracy", baseline_key});
+      const std::string key = baseline_key;
+      const json& theirs = key == "frame_ms"           ? jsonAt(b, {"frame_ms", "p50_ms"})
+                           : key == "cpu_ms_per_frame" ? jsonAt(b, {"cpu_ms_per_frame"})
+                                                       : jsonAt(b, {"accuracy", baseline_key});
       const std::string cell =
           show(theirs, scale, digits) + " (" + ratioText(jsonAt(b, {"ratio", ratio_key})) + ")";
       std::snprintf(line, sizeof line, " %26s", cell.c_str());
@@ -286,11 +305,14 @@ std::string benchmarkSummary(const json& report) {
     }
     out << '\n';
   };
-  row("ATE RMSE (cm)", jsonAt(final, {"ate_rmse_m"}), "ate_rmse_m", "ate_rmse", 100, 2);
-  row("RPE(1 s) translation (cm)", jsonAt(final, {"rpe_trans_rmse_m"}), "rpe_trans_rmse_m", "rpe_trans_rmse",
-      100, 2);
+  row("ATE RMSE, online (cm)", jsonAt(online, {"ate_rmse_m"}), "ate_rmse_m", "ate_rmse", 100, 2);
+  row("ATE RMSE, final (cm)", jsonAt(final, {"ate_rmse_m"}), "ate_rmse_m", "final_ate_rmse", 100, 2);
+  row("RPE(1 s) translation, online (cm)", jsonAt(online, {"rpe_trans_rmse_m"}), "rpe_trans_rmse_m",
+      "rpe_trans_rmse", 100, 2);
   row("time per frame p50 (ms)", jsonAt(latency, {"tracking", "p50_ms"}), "frame_ms", "time_per_frame_p50", 1,
       2);
+  row("CPU per frame (ms, all threads)", jsonAt(report, {"aggregate", "compute", "cpu_ms_per_frame"}),
+      "cpu_ms_per_frame", "cpu_per_frame", 1, 2);
   const bool dds = report["settings"]["mode"] == "dds";
   const json& e2e = jsonAt(latency, {dds ? "publish_to_receive" : "end_to_end"});
   out << (dds ? "publish -> pose received" : "frame in -> pose out") << " (ms): p50 "

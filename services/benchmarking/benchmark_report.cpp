@@ -107,6 +107,23 @@ nlohmann::json runJson(const RunFigures& run) {
   return j;
 }
 
+// The thread CPU of modslam's groups (timings.json counters.cpu_s) per frame the run tracked, median over
+// runs: the whole per-frame compute, tracking's and the background groups' together.
+nlohmann::json computeJson(const std::vector<const RunFigures*>& runs) {
+  std::map<std::string, std::vector<double>> per_frame;
+  for (const RunFigures* run : runs) {
+    const nlohmann::json& cpu = jsonAt(run->timings, {"counters", "cpu_s"});
+    if (!cpu.is_object() || run->frames_processed == 0) continue;
+    for (const char* group : {"tracking", "mapping", "loop_closing", "total"})
+      per_frame[group].push_back(1000 * cpu[group].get<double>() / double(run->frames_processed));
+  }
+  nlohmann::json out = {{"runs", per_frame["total"].size()}};
+  out["cpu_ms_per_frame"] = number(medianOf(per_frame["total"]));
+  for (const char* group : {"tracking", "mapping", "loop_closing"})
+    out[std::string(group) + "_cpu_ms_per_frame"] = number(medianOf(per_frame[group]));
+  return out;
+}
+
 // Median over runs of each figure of an accuracy block ("final" or "online").
 nlohmann::json medianAccuracy(const std::vector<const RunFigures*>& runs, bool final_trajectory) {
   std::vector<nlohmann::json> blocks;
@@ -256,6 +273,7 @@ nlohmann::json benchmarkReport(const BenchmarkInputs& inputs) {
                          {"peak_rss_mib_max", number(*std::max_element(peak.begin(), peak.end()))}});
   }
   aggregate["resources"] = resources;
+  aggregate["compute"] = computeJson(succeeded);
   const int median = medianRun(inputs.runs);
   nlohmann::json map_size = nlohmann::json::array();
   if (median >= 0)
@@ -265,8 +283,12 @@ nlohmann::json benchmarkReport(const BenchmarkInputs& inputs) {
   aggregate["map_size_over_time"] = map_size;
   report["aggregate"] = aggregate;
 
-  // The baselines run the same frames once: they are deterministic, single-threaded and unpaced.
+  // Like with like: a frame-to-frame odometry is compared with the poses modslam published at frame rate
+  // (online), not with the trajectory re-expressed after loop closure (final, shown beside); its time per
+  // frame with tracking's latency, and its CPU per frame with the CPU of all of modslam's threads.
+  const nlohmann::json& modslam_online = aggregate["accuracy"]["online"];
   const nlohmann::json& modslam_final = aggregate["accuracy"]["final"];
+  const nlohmann::json modslam_cpu_per_frame = aggregate["compute"]["cpu_ms_per_frame"];
   const nlohmann::json tracking_p50 = aggregate["latency_ms"].contains("tracking")
                                           ? aggregate["latency_ms"]["tracking"]["p50_ms"]
                                           : nlohmann::json();
@@ -279,12 +301,17 @@ nlohmann::json benchmarkReport(const BenchmarkInputs& inputs) {
                         {"frame_ms", summaryOf(b.run.frame_ms)}};
     if (b.accuracy) j["accuracy"] = toJson(*b.accuracy);
     if (!b.note.empty()) j["accuracy_note"] = b.note;
-    if (modslam_final.is_object() && b.accuracy) {
-      j["ratio"]["ate_rmse"] = number(ratio(modslam_final["ate_rmse_m"], j["accuracy"]["ate_rmse_m"]));
+    if (modslam_online.is_object() && b.accuracy) {
+      j["ratio"]["ate_rmse"] = number(ratio(modslam_online["ate_rmse_m"], j["accuracy"]["ate_rmse_m"]));
       j["ratio"]["rpe_trans_rmse"] =
-          number(ratio(modslam_final["rpe_trans_rmse_m"], j["accuracy"]["rpe_trans_rmse_m"]));
+          number(ratio(modslam_online["rpe_trans_rmse_m"], j["accuracy"]["rpe_trans_rmse_m"]));
     }
+    if (modslam_final.is_object() && b.accuracy)
+      j["ratio"]["final_ate_rmse"] = number(ratio(modslam_final["ate_rmse_m"], j["accuracy"]["ate_rmse_m"]));
+    j["cpu_ms_per_frame"] =
+        b.run.frames > 0 ? nlohmann::json(1000 * b.run.cpu_seconds / b.run.frames) : nullptr;
     j["ratio"]["time_per_frame_p50"] = number(ratio(tracking_p50, j["frame_ms"]["p50_ms"]));
+    j["ratio"]["cpu_per_frame"] = number(ratio(modslam_cpu_per_frame, j["cpu_ms_per_frame"]));
     baselines.push_back(j);
   }
   report["baselines"] = baselines;

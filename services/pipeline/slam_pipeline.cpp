@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include "core/logging/log.hpp"
+#include "core/timing/stopwatch.hpp"
 
 namespace modslam {
 
@@ -173,7 +174,9 @@ bool SlamPipeline::submit(TracedFrame frame) {
 
 void SlamPipeline::process(TracedFrame frame) {
   frame.trace.stamp(Stage::kDequeued);
+  const double cpu_start = threadCpuMs();
   TrackingResult result = tracker_->track(std::move(frame));
+  tracking_cpu_ms_.fetch_add(threadCpuMs() - cpu_start, std::memory_order_relaxed);
   if (result.pose_valid)
     ++tracked_;
   else if (result.state == TrackingState::kLost)
@@ -250,6 +253,7 @@ void SlamPipeline::drainSequentially() {
 
 void SlamPipeline::map(const MapChange& change) {
   mapping_busy_.store(true, std::memory_order_relaxed);
+  const double cpu_start = threadCpuMs();
   try {
     mapper_->process(change, [this] { return keyframes_.depth() > 0; });
   } catch (const std::exception& e) {
@@ -263,26 +267,31 @@ void SlamPipeline::map(const MapChange& change) {
         log::get("loop_closing")
             ->warn("loop closing lags {} keyframes behind: keyframe {} is not looked up", kLoopQueueCapacity,
                    insertion.sample.id.value);
+  mapping_cpu_ms_.fetch_add(threadCpuMs() - cpu_start, std::memory_order_relaxed);
   mapping_busy_.store(false, std::memory_order_relaxed);
   batches_mapped_.fetch_add(1, std::memory_order_release);
 }
 
 void SlamPipeline::adjustGlobally() {
+  const double cpu_start = threadCpuMs();
   try {
     closer_->adjustGlobally();
   } catch (const std::exception& e) {
     ++loop_closing_failures_;
     log::get("loop_closing")->error("global bundle adjustment failed: {}", e.what());
   }
+  loop_closing_cpu_ms_.fetch_add(threadCpuMs() - cpu_start, std::memory_order_relaxed);
 }
 
 void SlamPipeline::closeLoops(SampleId keyframe) {
+  const double cpu_start = threadCpuMs();
   try {
     if (closer_->process(keyframe)) ++loops_closed_;
   } catch (const std::exception& e) {
     ++loop_closing_failures_;
     log::get("loop_closing")->error("loop closing failed on keyframe {}: {}", keyframe.value, e.what());
   }
+  loop_closing_cpu_ms_.fetch_add(threadCpuMs() - cpu_start, std::memory_order_relaxed);
 }
 
 void SlamPipeline::stop() {
@@ -321,6 +330,9 @@ PipelineCounters SlamPipeline::counters() const {
   c.loops_closed = loops_closed_.load();
   c.loops_refused = closer_ ? closer_->implausibleLoops() : 0;
   c.loop_closing_failures = loop_closing_failures_.load();
+  c.tracking_cpu_s = tracking_cpu_ms_.load() / 1000;
+  c.mapping_cpu_s = mapping_cpu_ms_.load() / 1000;
+  c.loop_closing_cpu_s = loop_closing_cpu_ms_.load() / 1000;
   return c;
 }
 

@@ -74,6 +74,9 @@ struct PipelineCounters {
   std::uint64_t loops_closed = 0;
   std::uint64_t loops_refused = 0;  // verified, but asking for more correction than the drift explains
   std::uint64_t loop_closing_failures = 0;  // keyframes a loop-closing component threw on (logged)
+  // Thread CPU time each group spent on its work (tracking frames, mapping batches, loop lookups, corrections
+  // and global adjustments), in seconds: the whole compute behind the frames, beside tracking's latency.
+  double tracking_cpu_s = 0, mapping_cpu_s = 0, loop_closing_cpu_s = 0;
 };
 
 class SlamPipeline {
@@ -149,6 +152,9 @@ class SlamPipeline {
   // Mapped keyframes for loop closing. Mapping never waits on it (drop_newest, counted): were both groups
   // to wait on each other's full queue, neither would move.
   BoundedQueue<SampleId> loop_keyframes_;
+  // Thread CPU per group, in ms (PipelineCounters): each is added to only by the thread doing that group's
+  // work (all three by the caller in sequential mode), read by any.
+  std::atomic<double> tracking_cpu_ms_{0}, mapping_cpu_ms_{0}, loop_closing_cpu_ms_{0};
   std::atomic<std::uint64_t> batches_mapped_{0};  // keyframe-queue batches mapping has finished
   std::atomic<bool> mapping_busy_{false};  // mapping is working on a batch (read by the keyframe decision)
   std::unique_ptr<Tracker> tracker_;

@@ -116,7 +116,12 @@ nlohmann::json countersJson(const PipelineCounters& c) {
           {"mapping_failures", c.mapping_failures},
           {"loops_closed", c.loops_closed},
           {"loops_refused", c.loops_refused},
-          {"loop_closing_failures", c.loop_closing_failures}};
+          {"loop_closing_failures", c.loop_closing_failures},
+          {"cpu_s",
+           {{"tracking", c.tracking_cpu_s},
+            {"mapping", c.mapping_cpu_s},
+            {"loop_closing", c.loop_closing_cpu_s},
+            {"total", c.tracking_cpu_s + c.mapping_cpu_s + c.loop_closing_cpu_s}}}};
 }
 
 }  // namespace modslam

@@ -51,13 +51,16 @@ RunFigures run(int index, const Trajectory& ground_truth, double error_m, std::v
   r.index = index;
   r.succeeded = true;
   r.final_accuracy = evaluateTrajectory(ground_truth, zigzag(ground_truth, error_m), EvaluationOptions{});
-  r.online_accuracy = r.final_accuracy;
+  // Online poses are worse than the final ones, as before a loop correction.
+  r.online_accuracy =
+      evaluateTrajectory(ground_truth, zigzag(ground_truth, 2 * error_m), EvaluationOptions{});
   r.stage_ms["tracking"] = std::move(tracking_ms);
   r.frames_expected = ground_truth.size();
   r.frames_processed = ground_truth.size() - index;  // run i drops i frames
   r.fps = 30;
   r.timings = {
       {"mapping", {{"per_keyframe", nlohmann::json::array()}, {"counts", {{"keyframes", 0}}}}},
+      {"counters", {{"cpu_s", {{"tracking", 0.4}, {"mapping", 0.3}, {"loop_closing", 0.1}, {"total", 0.8}}}}},
       {"loop_closing", {{"per_keyframe", nlohmann::json::array()}, {"loops", nlohmann::json::array()}}}};
   ProcessUsage usage;
   usage.exit_code = 0;
@@ -82,6 +85,8 @@ class BenchmarkReportTest : public ::testing::Test {
     BaselineFigures baseline;
     baseline.run.kind = OdometryBaselineKind::kRgbd;
     baseline.run.frame_ms = {40, 40, 40};
+    baseline.run.frames = 40;
+    baseline.run.cpu_seconds = 2;  // 50 ms of CPU per frame
     baseline.accuracy = evaluateTrajectory(dataset.groundTruth(), zigzag(dataset.groundTruth(), 0.08), {});
     inputs.baselines.push_back(baseline);
   }
@@ -89,16 +94,33 @@ class BenchmarkReportTest : public ::testing::Test {
   BenchmarkInputs inputs;
 };
 
-TEST_F(BenchmarkReportTest, AccuracyIsTheMedianOverRunsAndTheRatioUsesIt) {
+TEST_F(BenchmarkReportTest, AccuracyIsTheMedianOverRunsAndTheRatioComparesOnlineWithTheBaseline) {
   EXPECT_EQ(medianRun(inputs.runs), 2);
   const nlohmann::json report = benchmarkReport(inputs);
   const double median = inputs.runs[2].final_accuracy->ate_m.rmse;
   EXPECT_NEAR(median, 0.02, 0.002);
   EXPECT_DOUBLE_EQ(report["aggregate"]["accuracy"]["final"]["ate_rmse_m"].get<double>(), median);
   EXPECT_EQ(report["aggregate"]["accuracy"]["final"]["ate_rmse_m_per_run"].size(), 3u);
+  const double online_median = inputs.runs[2].online_accuracy->ate_m.rmse;
+  EXPECT_NEAR(online_median, 0.04, 0.004);
+  // A frame-to-frame odometry is compared with what modslam published frame by frame; the final
+  // trajectory's ratio is kept beside it under its own name.
   const double baseline = inputs.baselines[0].accuracy->ate_m.rmse;
-  EXPECT_DOUBLE_EQ(report["baselines"][0]["ratio"]["ate_rmse"].get<double>(), median / baseline);
+  EXPECT_DOUBLE_EQ(report["baselines"][0]["ratio"]["ate_rmse"].get<double>(), online_median / baseline);
+  EXPECT_DOUBLE_EQ(report["baselines"][0]["ratio"]["final_ate_rmse"].get<double>(), median / baseline);
   EXPECT_EQ(report["baselines"][0]["name"], "opencv_rgbd_odometry");
+}
+
+TEST_F(BenchmarkReportTest, CpuPerFrameIsEveryGroupsCpuAgainstTheBaselinesCpu) {
+  const nlohmann::json report = benchmarkReport(inputs);
+  // 0.8 s of thread CPU over 40, 39 and 38 processed frames: the median run processed 39.
+  const double per_frame = 800.0 / 39;
+  EXPECT_DOUBLE_EQ(report["aggregate"]["compute"]["cpu_ms_per_frame"].get<double>(), per_frame);
+  EXPECT_DOUBLE_EQ(report["aggregate"]["compute"]["tracking_cpu_ms_per_frame"].get<double>(), 400.0 / 39);
+  EXPECT_DOUBLE_EQ(report["baselines"][0]["cpu_ms_per_frame"].get<double>(), 50);
+  EXPECT_DOUBLE_EQ(report["baselines"][0]["ratio"]["cpu_per_frame"].get<double>(), per_frame / 50);
+  const std::string md = benchmarkMarkdown(report);
+  EXPECT_NE(md.find("| CPU per frame (ms; modslam: all threads' compute) |"), std::string::npos) << md;
 }
 
 TEST_F(BenchmarkReportTest, LatencyIsPooledOverEveryFrameOfEveryRun) {
@@ -121,7 +143,8 @@ TEST_F(BenchmarkReportTest, MarkdownShowsTheReportsOwnFigures) {
   const nlohmann::json report = benchmarkReport(inputs);
   const std::string md = benchmarkMarkdown(report);
   char expected[128];
-  std::snprintf(expected, sizeof expected, "| ATE RMSE (cm) | **%.2f** |",
+  std::snprintf(expected, sizeof expected, "| ATE RMSE (cm) | **%.2f** | %.2f |",
+                100 * report["aggregate"]["accuracy"]["online"]["ate_rmse_m"].get<double>(),
                 100 * report["aggregate"]["accuracy"]["final"]["ate_rmse_m"].get<double>());
   EXPECT_NE(md.find(expected), std::string::npos) << md;
   std::snprintf(expected, sizeof expected, "| ×%.2g |",
@@ -131,7 +154,9 @@ TEST_F(BenchmarkReportTest, MarkdownShowsTheReportsOwnFigures) {
   EXPECT_NE(md.find("| tracking | tracking thread"), std::string::npos);
   EXPECT_EQ(md.find("published:"), std::string::npos);  // no reference values were given
   const std::string summary = benchmarkSummary(report);
-  EXPECT_NE(summary.find("ATE RMSE (cm)"), std::string::npos);
+  EXPECT_NE(summary.find("ATE RMSE, online (cm)"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("ATE RMSE, final (cm)"), std::string::npos);
+  EXPECT_NE(summary.find("CPU per frame (ms, all threads)"), std::string::npos);
 }
 
 TEST_F(BenchmarkReportTest, ReferenceValuesAreMatchedByFolderNameAndShownInTheirOwnColumn) {

@@ -72,13 +72,22 @@ TEST(BenchmarkTool, InProcessRunsAreAggregatedBesideTheOpenCvBaseline) {
   const double baseline_ate = baseline["accuracy"]["ate_rmse_m"].get<double>();
   EXPECT_GT(baseline_ate, 0);
   EXPECT_LT(baseline_ate, 0.1);
+  const auto& online = report["aggregate"]["accuracy"]["online"];
   EXPECT_DOUBLE_EQ(baseline["ratio"]["ate_rmse"].get<double>(),
+                   online["ate_rmse_m"].get<double>() / baseline_ate);
+  EXPECT_DOUBLE_EQ(baseline["ratio"]["final_ate_rmse"].get<double>(),
                    final["ate_rmse_m"].get<double>() / baseline_ate);
+  // Every group's thread CPU per frame: tracking alone costs something, the total at least as much.
+  const auto& compute = report["aggregate"]["compute"];
+  EXPECT_GT(compute["tracking_cpu_ms_per_frame"].get<double>(), 0.5);
+  EXPECT_GE(compute["cpu_ms_per_frame"].get<double>(), compute["tracking_cpu_ms_per_frame"].get<double>());
+  EXPECT_GT(baseline["cpu_ms_per_frame"].get<double>(), 0);
 
   std::ifstream md_file(kWork / "inprocess" / "report.md");
   const std::string md((std::istreambuf_iterator<char>(md_file)), {});
   char ate[64];
-  std::snprintf(ate, sizeof ate, "| ATE RMSE (cm) | **%.2f** |", 100 * final["ate_rmse_m"].get<double>());
+  std::snprintf(ate, sizeof ate, "| ATE RMSE (cm) | **%.2f** | %.2f |",
+                100 * online["ate_rmse_m"].get<double>(), 100 * final["ate_rmse_m"].get<double>());
   EXPECT_NE(md.find(ate), std::string::npos) << md;
   EXPECT_NE(md.find("pacing **paced**"), std::string::npos) << md;
   expectPlots(kWork / "inprocess", report);
