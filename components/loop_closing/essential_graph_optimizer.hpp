@@ -34,8 +34,8 @@
 // normal equations are solved by sparse Cholesky (SuiteSparse; Eigen's sparse or a dense Cholesky when Ceres
 // was built without it).
 //
-// Defaults are ORB-SLAM2's: 20 iterations and covisibility weight 100. A 200-keyframe map takes about 16 ms
-// of CPU, building the problem and moving 4000 landmarks included (bench/loop_closing_bench.cpp).
+// Defaults are ORB-SLAM2's: 20 iterations and covisibility weight 100. bench/loop_closing_bench.cpp times a
+// 200-keyframe map, building the problem and moving its landmarks included.
 //
 // Identity information means a loop edge weighs as much as one odometry edge: on a 60-keyframe ring with
 // heading drift it absorbs about 8% of the correction, which stays in the ring as a residual heading error

@@ -53,8 +53,8 @@ class LocalBundleAdjuster : public OEComponent<LocalBundleAdjustmentInput> {
     double chi2_stereo = 7.815;
     int max_threads = 1;
     // Relative cost decrease below which a pass ends early. Ceres's 1e-6 polishes digits the map does not
-    // use: 1e-4 takes 20% off a 7-Scenes BA, and ATE moved by less than run-to-run spread (3.03 -> 3.08 cm
-    // there; 0.42 -> 0.35 and 0.61 -> 0.72 cm on the noisy synthetic loop and figure8).
+    // use: 1e-4 ends a pass sooner while the ATE it leaves moves by less than the spread between runs
+    // (bench/local_bundle_adjustment_bench times a pass, bench/accuracy_suite.sh the ATE).
     double function_tolerance = 1e-4;
     // Both eliminate the landmarks first. The reduced camera system is 6 x (free keyframes) wide: with a
     // window of a few dozen keyframes a dense Cholesky of it is cheaper than SuiteSparse's analysis; a

@@ -6,7 +6,7 @@
 // depth measurement's error with that measurement's own variance: an RGB-D sensor's disparity is about ten
 // times more precise than a keypoint's position, and u_r = u - disparity would otherwise fold the keypoint
 // error into it twice. Weighting depth like a pixel made local BA fit the map to keypoint quantisation noise
-// and left it less accurate than tracking alone (synthetic loop: keyframe ATE 0.34 -> 0.82 cm).
+// and left the keyframes less accurate than tracking alone had placed them.
 #pragma once
 
 #include <Eigen/Core>

@@ -33,7 +33,7 @@ class StereoRectifier {
  private:
   StereoCamera rectified_;
   Eigen::Matrix3d rotation_left_;
-  // Fixed-point maps (CV_16SC2 + interpolation table): remap is about twice as fast as with float maps.
+  // Fixed-point maps (CV_16SC2 + interpolation table): remap reads half the bytes of float maps.
   cv::Mat map_left_x_, map_left_y_, map_right_x_, map_right_y_;
 };
 

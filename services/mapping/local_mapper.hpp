@@ -63,8 +63,8 @@ struct MappingSettings {
   // Scheduling of the mapping thread, so that on a machine with fewer cores than busy threads tracking (the
   // latency that matters) gets the CPU first and mapping catches up while tracking waits for a frame:
   // "idle" (SCHED_IDLE: it runs only on otherwise idle cores, and a waking tracker preempts it at once),
-  // "low" (nice 10) or "normal". Measured on 2 cores: tracking p99 19.7 ms idle, 23-30 ms low, 21 ms with
-  // no mapping at all (synthetic loop at 30 Hz).
+  // "low" (nice 10) or "normal". Only "idle" lets tracking preempt mapping at once, so tracking's tail
+  // latency stays that of tracking alone.
   std::string thread_priority = "idle";
 
   static MappingSettings fromParameters(Parameters& parameters);
