@@ -7,7 +7,7 @@ set(MODSLAM_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Shared real datasets (tests that need them report clearly when absent)")
 
 function(modslam_test_folder area)
-  cmake_parse_arguments(ARG "" "LABEL" "" ${ARGN})
+  cmake_parse_arguments(ARG "" "LABEL" "LIBRARIES" ${ARGN})
   if(NOT ARG_LABEL)
     set(ARG_LABEL ${area})
   endif()
@@ -17,7 +17,7 @@ function(modslam_test_folder area)
   endif()
   set(target modslam_${area}_tests)
   add_executable(${target} ${sources})
-  target_link_libraries(${target} PRIVATE modslam_services GTest::gtest_main modslam_warnings)
+  target_link_libraries(${target} PRIVATE ${ARG_LIBRARIES} GTest::gtest_main modslam_warnings)
   target_compile_definitions(${target} PRIVATE
     MODSLAM_SHARED_DATA_DIR="${MODSLAM_SHARED_DATA_DIR}"
     MODSLAM_BINARY_DIR="${CMAKE_BINARY_DIR}"
@@ -27,11 +27,13 @@ function(modslam_test_folder area)
   gtest_discover_tests(${target} TEST_PREFIX "${area}." PROPERTIES LABELS ${ARG_LABEL} DISCOVERY_TIMEOUT 60)
 endfunction()
 
-modslam_test_folder(core)
-modslam_test_folder(concurrency LABEL threads)
-modslam_test_folder(services)
-modslam_test_folder(components)
-modslam_test_folder(slow LABEL slow)
+# Each folder's executable links the libraries its tests exercise.
+modslam_test_folder(core LIBRARIES modslam_core)
+modslam_test_folder(concurrency LABEL threads LIBRARIES modslam_offline modslam_evaluation modslam_synthetic)
+modslam_test_folder(services LIBRARIES modslam_daemon modslam_offline modslam_io modslam_synthetic
+                    modslam_evaluation modslam_baselines modslam_benchmarking modslam_charts)
+modslam_test_folder(components LIBRARIES modslam_components)
+modslam_test_folder(slow LABEL slow LIBRARIES modslam_offline modslam_evaluation modslam_synthetic)
 
 # The DDS processes as users run them (modslamd, modslam_play, modslam_record): a shell script, since it is
 # about separate processes, their exit codes and what they leave behind.

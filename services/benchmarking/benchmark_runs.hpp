@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "services/benchmarking/child_process.hpp"
-#include "services/pipeline/dataset_runner.hpp"
+#include "services/offline/dataset_runner.hpp"
 
 namespace modslam {
 

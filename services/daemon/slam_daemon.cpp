@@ -1,17 +1,10 @@
 #include "services/daemon/slam_daemon.hpp"
 
-#include <fstream>
-#include <sstream>
-#include <type_traits>
-
-#include <nlohmann/json.hpp>
-
 #include "core/logging/log.hpp"
 #include "modslam_idl/sensorsPubSubTypes.h"
 #include "modslam_idl/slamPubSubTypes.h"
 #include "services/dds/common_messages.hpp"
 #include "services/dds/sensor_messages.hpp"
-#include "services/pipeline/dataset_runner.hpp"
 
 namespace modslam {
 
@@ -20,13 +13,6 @@ using namespace std::chrono_literals;
 
 // How long the publisher thread waits for a result before it looks at the map, the clock and stop().
 constexpr auto kResultPoll = 20ms;
-// A frame publisher that has sent nothing for this long is gone, even if DDS has not noticed yet (a killed
-// process is unmatched only when its lease expires, 20 s by default).
-constexpr auto kSilenceBeforeNewStream = 1s;
-// Consecutive frames stamped before the stream's last accepted frame after which the stream is taken to
-// have restarted (the same writer looping a recording, or a camera whose clock was reset): one second at
-// 30 Hz, far more than a reordered or stray frame.
-constexpr int kBackwardFramesBeforeNewStream = 30;
 // Frames taken from DDS and not yet handed to the pipeline; the input thread only decodes and submits, so
 // more than one waits only when the machine stalls.
 constexpr std::size_t kReceiveCapacity = 4;
@@ -46,14 +32,6 @@ std::int64_t monotonicNanoseconds(SteadyClock::time_point time) {
 
 double wallClockSeconds() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
-
-std::string writerText(const fdds::InstanceHandle_t& handle) {
-  eprosima::fastrtps::rtps::GUID_t guid;
-  eprosima::fastrtps::rtps::iHandle2GUID(guid, handle);
-  std::ostringstream text;
-  text << guid;
-  return text.str();
 }
 
 // The config's `camera.calibration`: absent or "dataset" mean "from the calibration topic"; anything else
@@ -115,8 +93,10 @@ SlamDaemon::SlamDaemon(const DaemonOptions& options, const ComponentRegistry& re
     : options_(options),
       registry_(registry),
       config_calibration_(calibrationFromConfig(options.config)),
+      intake_(kReceiveCapacity),
+      in_flight_(kMaxFramesInFlight),
+      report_(options.report_dir),
       timings_(options.timing_window_frames) {
-  receive_counters_.capacity = kReceiveCapacity;
   if (options_.points_per_chunk == 0) throw std::invalid_argument("points_per_chunk must be positive");
   if (config_calibration_) {
     pipeline_ = buildPipeline(*config_calibration_);  // started by start()
@@ -127,10 +107,8 @@ SlamDaemon::SlamDaemon(const DaemonOptions& options, const ComponentRegistry& re
   }
   participant_ = std::make_unique<dds::Participant>(options_.participant);
   pose_writer_ = participant_->createWriter<msg::PoseEstimatePubSubType>(dds::topics::kPose);
-  keyframe_writer_ = participant_->createWriter<msg::KeyframePubSubType>(dds::topics::kKeyframes);
-  map_writer_ = participant_->createWriter<msg::MapPointChunkPubSubType>(dds::topics::kMapPoints);
-  trajectory_writer_ =
-      participant_->createWriter<msg::KeyframeTrajectoryPubSubType>(dds::topics::kTrajectory);
+  map_publisher_ =
+      std::make_unique<MapPublisher>(*participant_, options_.points_per_chunk, publication_failures_);
   status_writer_ = participant_->createWriter<msg::StatusPubSubType>(dds::topics::kStatus);
   timings_writer_ = participant_->createWriter<msg::StageTimingsPubSubType>(dds::topics::kStageTimings);
 }
@@ -154,20 +132,20 @@ std::unique_ptr<SlamPipeline> SlamDaemon::buildPipeline(const CameraCalibration&
 
 void SlamDaemon::adoptCalibration(const CameraCalibration& calibration) {
   accepted_calibration_ = calibration;
-  stereo_camera_ = std::holds_alternative<StereoCalibration>(calibration);
-  expectation_ = dds::expectationOf(calibration);
+  camera_ =
+      AcceptedCamera{std::holds_alternative<StereoCalibration>(calibration), dds::expectationOf(calibration)};
 }
 
 void SlamDaemon::installPipeline(std::unique_ptr<SlamPipeline> pipeline,
                                  const CameraCalibration& calibration) {
   pipeline->start();
-  published_map_ = pipeline->map();
+  map_publisher_->startFrom(pipeline->map());
   std::lock_guard lock(input_mutex_);
   if (stopping_) return;  // stop() came first; the unused pipeline is joined on return
   adoptCalibration(calibration);
   pipeline_ = std::move(pipeline);
-  logger()->info("calibrated: {} camera {}x{}; tracking starts", stereo_camera_ ? "stereo" : "RGB-D",
-                 expectation_.width, expectation_.height);
+  logger()->info("calibrated: {} camera {}x{}; tracking starts", camera_->stereo ? "stereo" : "RGB-D",
+                 camera_->expectation.width, camera_->expectation.height);
 }
 
 void SlamDaemon::start() {
@@ -175,7 +153,7 @@ void SlamDaemon::start() {
   started_ = true;
   if (pipeline_) {
     pipeline_->start();
-    published_map_ = pipeline_->map();
+    map_publisher_->startFrom(pipeline_->map());
   }
   {
     std::lock_guard lock(input_mutex_);
@@ -215,18 +193,15 @@ void SlamDaemon::stop() {
   // closed (or receiving_ == false) and returns. The readers themselves go with the participant.
   for (fdds::DataReader* reader : {rgbd_reader_, stereo_reader_, calibration_reader_})
     if (reader) reader->set_listener(nullptr, fdds::StatusMask::none());
-  {
-    std::lock_guard lock(received_mutex_);
-    receive_closed_ = true;
-  }
-  frame_received_.notify_all();
+  intake_.close();
   input_thread_.join();            // hands every frame received so far to the pipeline
   if (pipeline) pipeline->stop();  // tracks what was accepted while the publisher thread keeps writing
   pipeline_drained_ = true;
   publisher_.join();
-  if (!options_.report_dir.empty()) writeReport(pipeline);
-  for (fdds::DataWriter* writer :
-       {pose_writer_, keyframe_writer_, map_writer_, trajectory_writer_, status_writer_, timings_writer_})
+  report_.write(counters(), pipeline);
+  std::vector<fdds::DataWriter*> writers = map_publisher_->writers();
+  writers.insert(writers.end(), {pose_writer_, status_writer_, timings_writer_});
+  for (fdds::DataWriter* writer : writers)
     writer->wait_for_acknowledgments(kFinalAcknowledgementWait);
   participant_.reset();
   const DaemonCounters c = counters();
@@ -234,43 +209,8 @@ void SlamDaemon::stop() {
                  c.poses_published, c.stream_restarts);
 }
 
-void SlamDaemon::writeReport(const SlamPipeline* pipeline) {
-  const DaemonCounters daemon = counters();
-  const nlohmann::json counts = {{"frames_received", daemon.frames_received},
-                                 {"rejected", daemon.rejected},
-                                 {"stream_restarts", daemon.stream_restarts},
-                                 {"poses_published", daemon.poses_published}};
-  try {
-    std::filesystem::create_directories(options_.report_dir);
-    std::ofstream(options_.report_dir / "daemon.json") << counts.dump(1) << "\n";
-    // No pipeline: no calibration ever arrived, so nothing was tracked or mapped.
-    if (!pipeline) return;
-    DatasetRunResult run;
-    run.results = std::move(reported_results_);
-    run.frames_submitted = daemon.frames_received;
-    run.wall_seconds = std::chrono::duration<double>(last_result_ - first_result_).count();
-    completeRun(run, *pipeline);
-    writeRunOutputs(run, options_.report_dir);
-  } catch (const std::exception& e) {
-    logger()->error("cannot write the report to {}: {}", options_.report_dir.string(), e.what());
-  }
-}
-
 DaemonCounters SlamDaemon::counters() const {
-  std::lock_guard lock(counters_mutex_);
-  return counters_;
-}
-
-void SlamDaemon::countRejection(const std::string& reason, const std::string& detail) {
-  std::uint64_t count = 0;
-  {
-    std::lock_guard lock(counters_mutex_);
-    count = ++counters_.rejected[reason];
-    last_reason_ = reason + ": " + detail;
-  }
-  // The first few of each reason, then every 100th: a flood of bad input cannot flood the log.
-  if (count <= 3 || count % 100 == 0)
-    logger()->warn("rejected input ({}, {} so far): {}", reason, count, detail);
+  return health_.counters();
 }
 
 template <class Message>
@@ -279,145 +219,60 @@ void SlamDaemon::receiveFrames(fdds::DataReader* reader) {
   fdds::SampleInfo info;
   while (reader->take_next_sample(&message, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
     if (!info.valid_data) continue;
-    ReceivedFrame frame{std::move(message), SteadyClock::now(), info.publication_handle};
-    {
-      std::lock_guard lock(counters_mutex_);
-      ++counters_.frames_received;
-    }
-    std::lock_guard lock(received_mutex_);
-    if (receive_closed_) return;
-    if (received_.size() >= kReceiveCapacity) {  // the input thread fell behind: keep the freshest
-      received_.pop_front();
-      ++receive_counters_.dropped;
-    }
-    received_.push_back(std::move(frame));
-    ++receive_counters_.pushed;
-    receive_counters_.high_water = std::max(receive_counters_.high_water, received_.size());
-    frame_received_.notify_one();
+    health_.countReceived();
+    // A full queue drops its oldest frame (the input thread fell behind: keep the freshest), counted.
+    if (!intake_.push({std::move(message), SteadyClock::now(), info.publication_handle})) return;
   }
 }
 
 void SlamDaemon::inputLoop() {
-  while (true) {
-    ReceivedFrame frame;
-    {
-      std::unique_lock lock(received_mutex_);
-      frame_received_.wait(lock, [&] { return !received_.empty() || receive_closed_; });
-      if (received_.empty()) return;  // closed, and everything received was handed on
-      frame = std::move(received_.front());
-      received_.pop_front();
-      ++receive_counters_.popped;
-    }
-    acceptFrame(frame);
-  }
+  while (const std::optional<ReceivedFrame> frame = intake_.next())
+    acceptFrame(*frame);
 }
 
-void SlamDaemon::acceptFrame(ReceivedFrame& frame) {
-  std::visit(
-      [&](auto& message) {
-        constexpr bool stereo = std::is_same_v<std::decay_t<decltype(message)>, msg::StereoFrame>;
-        const std::string frame_name = "frame " + std::to_string(message.frame_number());
-        std::lock_guard lock(input_mutex_);
-        if (!pipeline_) {
-          countRejection("missing_calibration", frame_name + " arrived before any calibration");
-          return;
-        }
-        if (stereo != stereo_camera_) {
-          countRejection("wrong_camera_kind",
-                         frame_name + (stereo ? " is a stereo pair but the camera is RGB-D"
-                                              : " is RGB-D but the camera is a stereo rig"));
-          return;
-        }
-        dds::Decoded<SensorFrame> decoded;
-        if constexpr (stereo)
-          decoded = dds::decodeStereoFrame(message, expectation_);
-        else
-          decoded = dds::decodeRgbdFrame(message, expectation_);
-        if (const auto* rejection = std::get_if<dds::MessageRejection>(&decoded)) {
-          countRejection(rejection->reason, frame_name + ": " + rejection->detail);
-          return;
-        }
-        submitFrame(std::move(std::get<SensorFrame>(decoded)), frame.received,
-                    dds::InputStamps{message.publish_time_ns(), monotonicNanoseconds(frame.received)},
-                    frame.writer);
-      },
-      frame.message);
-}
-
-// A restarted publisher sends stamps from earlier than the last frame; the pipeline rejects those as out
-// of order, which would wedge the daemon for as long as the new stream runs behind the old one. A new
-// stream starts (the pipeline forgets its last stamp; map and tracker state stay, so tracking relocalises
-// or continues against the map) when a frame stamped at or before the last accepted one arrives
-//   - from a writer other than the last accepted frame's, and that writer has unmatched or been silent for
-//     kSilenceBeforeNewStream (two live publishers still interleave and are rejected, as they should), or
-//   - after kBackwardFramesBeforeNewStream consecutive backward frames (the same writer started over).
-bool SlamDaemon::startsNewStream(double stamp, const fdds::InstanceHandle_t& writer,
-                                 SteadyClock::time_point received, std::string& why) const {
-  if (!stream_.last_stamp || stamp > *stream_.last_stamp) return false;
-  const bool writer_gone =
-      stream_.writer_unmatched || received - stream_.last_frame > kSilenceBeforeNewStream;
-  if (writer != stream_.writer && writer_gone) {
-    why = "a new frame publisher (" + writerText(writer) + ") replaced " + writerText(stream_.writer);
-    return true;
+void SlamDaemon::acceptFrame(const ReceivedFrame& frame) {
+  std::lock_guard lock(input_mutex_);
+  dds::Decoded<SensorFrame> decoded = decodeReceivedFrame(frame, camera_);
+  if (const auto* rejection = std::get_if<dds::MessageRejection>(&decoded)) {
+    health_.countRejection(rejection->reason, rejection->detail);
+    return;
   }
-  if (stamp < *stream_.last_stamp && stream_.backward_frames >= kBackwardFramesBeforeNewStream) {
-    why = std::to_string(stream_.backward_frames) + " consecutive frames were stamped before " +
-          std::to_string(*stream_.last_stamp) + " s";
-    return true;
-  }
-  return false;
+  const std::int64_t published_ns =
+      std::visit([](const auto& message) { return message.publish_time_ns(); }, frame.message);
+  submitFrame(std::move(std::get<SensorFrame>(decoded)), frame.received,
+              dds::InputStamps{published_ns, monotonicNanoseconds(frame.received)}, frame.writer);
 }
 
 void SlamDaemon::submitFrame(SensorFrame frame, SteadyClock::time_point received,
                              const dds::InputStamps& stamps, const fdds::InstanceHandle_t& writer) {
   const double stamp = stampOf(frame);
   const std::uint64_t sequence = std::visit([](const auto& f) { return f.sequence; }, frame);
-  std::string why;
-  if (startsNewStream(stamp, writer, received, why)) {
+  if (const auto why = stream_.restartReason(stamp, writer, received)) {
     pipeline_->startNewStream();
-    std::uint64_t restarts = 0;
-    {
-      std::lock_guard lock(counters_mutex_);
-      restarts = ++counters_.stream_restarts;
-    }
-    logger()->warn("frame stream restarted at {:.6f} s (restart {}): {}", stamp, restarts, why);
+    const std::uint64_t restarts = health_.countStreamRestart();
+    logger()->warn("frame stream restarted at {:.6f} s (restart {}): {}", stamp, restarts, *why);
   }
-  {
-    std::lock_guard lock(in_flight_mutex_);
-    in_flight_.push_back({sequence, stamp, stamps});
-    if (in_flight_.size() > kMaxFramesInFlight) in_flight_.pop_front();
-  }
+  in_flight_.record(sequence, stamp, stamps);
   TracedFrame traced{std::move(frame), {}};
   traced.trace.stamp(Stage::kReceived, received);
   if (pipeline_->submit(std::move(traced))) {
-    if (writer != stream_.writer && stream_.last_stamp)
-      logger()->info("frames now come from publisher {}", writerText(writer));
-    stream_.writer = writer;
-    stream_.writer_unmatched = false;
-    stream_.last_stamp = stamp;
-    stream_.last_frame = received;
-    stream_.backward_frames = 0;
+    if (stream_.accepted(stamp, writer, received))
+      logger()->info("frames now come from publisher {}", publisherName(writer));
     return;
   }
   // Rejected by the pipeline (it counts and logs the stamp reason itself): no result will come for it.
-  {
-    std::lock_guard lock(in_flight_mutex_);
-    if (!in_flight_.empty() && in_flight_.back().sequence == sequence && in_flight_.back().stamp == stamp)
-      in_flight_.pop_back();
-  }
-  if (stream_.last_stamp && stamp < *stream_.last_stamp) ++stream_.backward_frames;
-  std::lock_guard lock(counters_mutex_);
-  last_reason_ =
-      "frame " + std::to_string(sequence) + " rejected: its stamp does not follow the last frame's";
+  stream_.rejected(stamp);
+  health_.setLastReason("frame " + std::to_string(sequence) +
+                        " rejected: its stamp does not follow the last frame's");
 }
 
 void SlamDaemon::framePublisherMatched(const fdds::SubscriptionMatchedStatus& status) {
   std::lock_guard lock(input_mutex_);
   if (status.current_count_change < 0) {
-    logger()->info("frame publisher {} left", writerText(status.last_publication_handle));
-    if (status.last_publication_handle == stream_.writer) stream_.writer_unmatched = true;
+    logger()->info("frame publisher {} left", publisherName(status.last_publication_handle));
+    stream_.unmatched(status.last_publication_handle);
   } else if (status.current_count_change > 0) {
-    logger()->info("frame publisher {} joined", writerText(status.last_publication_handle));
+    logger()->info("frame publisher {} joined", publisherName(status.last_publication_handle));
   }
 }
 
@@ -428,7 +283,7 @@ void SlamDaemon::receiveCalibrations(fdds::DataReader* reader) {
     if (!info.valid_data) continue;
     dds::Decoded<CameraCalibration> decoded = dds::decodeCalibration(message);
     if (const auto* rejection = std::get_if<dds::MessageRejection>(&decoded)) {
-      countRejection(rejection->reason, "camera '" + message.camera_id() + "': " + rejection->detail);
+      health_.countRejection(rejection->reason, "camera '" + message.camera_id() + "': " + rejection->detail);
       continue;
     }
     const CameraCalibration& calibration = std::get<CameraCalibration>(decoded);
@@ -437,9 +292,10 @@ void SlamDaemon::receiveCalibrations(fdds::DataReader* reader) {
     if (accepted_calibration_) {
       // A restarted publisher re-sends its calibration; only a different one matters.
       if (sameCalibration(*accepted_calibration_, calibration)) continue;
-      countRejection("calibration_changed", "camera '" + message.camera_id() +
-                                                "' published a different calibration; keeping the first "
-                                                "(restart modslamd to change cameras)");
+      health_.countRejection("calibration_changed",
+                             "camera '" + message.camera_id() +
+                                 "' published a different calibration; keeping the first "
+                                 "(restart modslamd to change cameras)");
       continue;
     }
     accepted_calibration_ = calibration;
@@ -462,7 +318,7 @@ void SlamDaemon::buildPipelineWhenCalibrated() {
   } catch (const std::exception& e) {
     // The config was checked at start-up, so this is a calibration the composition cannot use; a corrected
     // calibration may follow.
-    countRejection("bad_calibration", e.what());
+    health_.countRejection("bad_calibration", e.what());
     std::lock_guard lock(input_mutex_);
     accepted_calibration_.reset();
   }
@@ -482,80 +338,22 @@ void SlamDaemon::publishLoop() {
         publishResult(*result);
       else if (pipeline_drained_)
         break;
-      publishMapChanges();
+      map_publisher_->publishChanges(*pipeline_);
     }
     if (SteadyClock::now() - last_report_ >= options_.status_period) publishHealth();
   }
-  if (pipeline_) publishMapChanges();
+  if (pipeline_) map_publisher_->publishChanges(*pipeline_);
   publishHealth();
 }
 
-dds::InputStamps SlamDaemon::takeInputStamps(const TrackingResult& result) {
-  std::lock_guard lock(in_flight_mutex_);
-  // Results come in submission order; entries before this frame's were dropped by the input queue.
-  while (!in_flight_.empty()) {
-    const FrameInFlight entry = in_flight_.front();
-    in_flight_.pop_front();
-    if (entry.sequence == result.sequence && entry.stamp == result.stamp) return entry.stamps;
-  }
-  return {};
-}
-
-template <class Message>
-void SlamDaemon::write(fdds::DataWriter* writer, Message& message, const char* what) {
-  if (!writer->write(&message)) countWriteFailure(what);
-}
-
-template <class Message>
-void SlamDaemon::dispose(fdds::DataWriter* writer, Message& key, const char* what) {
-  if (writer->dispose(&key, fdds::HANDLE_NIL) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
-    countWriteFailure(what);
-}
-
-void SlamDaemon::countWriteFailure(const char* what) {
-  const std::uint64_t failures = ++write_failures_[what];
-  if (failures <= 3 || failures % 100 == 0)
-    logger()->warn("could not write {} ({} failures so far)", what, failures);
-}
-
 void SlamDaemon::publishResult(const TrackingResult& result) {
-  msg::PoseEstimate pose = encodePose(result, takeInputStamps(result), dds::monotonicNanoseconds());
-  write(pose_writer_, pose, "a pose");
+  msg::PoseEstimate pose =
+      encodePose(result, in_flight_.take(result.sequence, result.stamp), dds::monotonicNanoseconds());
+  publication_failures_.write(pose_writer_, pose, "a pose");
   timings_.add(result, pose.trace());
   last_state_ = result.state;
-  if (!options_.report_dir.empty()) {
-    last_result_ = SteadyClock::now();
-    if (reported_results_.empty()) first_result_ = last_result_;
-    reported_results_.push_back(result);
-  }
-  std::lock_guard lock(counters_mutex_);
-  ++counters_.poses_published;
-  if (result.state == TrackingState::kLost || result.input_rejected)
-    last_reason_ = "frame " + std::to_string(result.sequence) + ": " + result.reason;
-}
-
-void SlamDaemon::publishMapChanges() {
-  const auto current = pipeline_->map();
-  if (current->version == published_map_->version) return;
-  dds::MapUpdate update = dds::mapUpdate(
-      published_map_->value, *current, options_.points_per_chunk,
-      [&](const SE3& T_world_tracked) { return pipeline_->toCalibratedCamera(T_world_tracked); });
-  for (msg::Keyframe& keyframe : update.keyframes)
-    write(keyframe_writer_, keyframe, "a keyframe");
-  for (const std::uint64_t id : update.removed_keyframes) {
-    msg::Keyframe key;
-    key.id(id);
-    dispose(keyframe_writer_, key, "a keyframe disposal");
-  }
-  for (msg::MapPointChunk& chunk : update.chunks)
-    write(map_writer_, chunk, "a map-point chunk");
-  for (const std::uint32_t chunk : update.emptied_chunks) {
-    msg::MapPointChunk key;
-    key.chunk(chunk);
-    dispose(map_writer_, key, "a map-point chunk disposal");
-  }
-  if (update.trajectory) write(trajectory_writer_, *update.trajectory, "the keyframe trajectory");
-  published_map_ = current;
+  report_.add(result);
+  health_.countPublished(result);
 }
 
 void SlamDaemon::publishHealth() {
@@ -565,36 +363,28 @@ void SlamDaemon::publishHealth() {
   dds::DaemonHealth health;
   health.uptime_s = std::chrono::duration<double>(now - created_).count();
   health.state = last_state_;
-  {
-    std::lock_guard lock(counters_mutex_);
-    health.last_reason = last_reason_;
-    health.frames_received = counters_.frames_received;
-    health.rejected = counters_.rejected;
-  }
-  {
-    std::lock_guard lock(received_mutex_);
-    health.receive_queue = receive_counters_;
-    health.receive_queue.depth = received_.size();
-  }
+  health.last_reason = health_.lastReason();
+  const DaemonCounters counts = health_.counters();
+  health.frames_received = counts.frames_received;
+  health.rejected = counts.rejected;
+  health.receive_queue = intake_.counters();
   std::optional<PipelineCounters> pipeline;
   if (pipeline_) {
     pipeline = pipeline_->counters();
-    if (period_s > 0) {
-      health.input_fps = double(pipeline->input.pushed - last_input_pushed_) / period_s;
-      health.tracking_fps = double(pipeline->results.pushed - last_results_pushed_) / period_s;
-    }
-    last_input_pushed_ = pipeline->input.pushed;
-    last_results_pushed_ = pipeline->results.pushed;
+    const FrameRates rates = frame_rates_.update(*pipeline, period_s);
+    health.input_fps = rates.input_fps;
+    health.tracking_fps = rates.tracking_fps;
     health.calibrated = true;
-    health.map_version = published_map_->version;
-    health.map_keyframes = static_cast<std::uint32_t>(published_map_->value.keyframes.size());
-    health.map_points = static_cast<std::uint32_t>(published_map_->value.points.size());
+    const Versioned<KeyframeMap>& published = *map_publisher_->published();
+    health.map_version = published.version;
+    health.map_keyframes = static_cast<std::uint32_t>(published.value.keyframes.size());
+    health.map_points = static_cast<std::uint32_t>(published.value.points.size());
   }
   const double wall = wallClockSeconds();
   msg::Status status = encodeStatus(health, pipeline, wall);
-  write(status_writer_, status, "the status");
+  publication_failures_.write(status_writer_, status, "the status");
   msg::StageTimings timings = timings_.summary(dds::toTimeMessage(wall));
-  write(timings_writer_, timings, "the stage timings");
+  publication_failures_.write(timings_writer_, timings, "the stage timings");
 }
 
 }  // namespace modslam

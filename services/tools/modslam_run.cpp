@@ -15,7 +15,7 @@
 #include "components/component_catalogue.hpp"
 #include "core/logging/log.hpp"
 #include "services/evaluation/trajectory_evaluation.hpp"
-#include "services/pipeline/dataset_runner.hpp"
+#include "services/offline/dataset_runner.hpp"
 #include "services/reporting/latency_statistics.hpp"
 #include "services/tools/config_calibration.hpp"
 

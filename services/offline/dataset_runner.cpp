@@ -1,4 +1,4 @@
-#include "services/pipeline/dataset_runner.hpp"
+#include "services/offline/dataset_runner.hpp"
 
 #include <exception>
 #include <fstream>
