@@ -2,7 +2,7 @@
 // that frame, names the file and keeps the outputs of the frames before it, or, when asked, skips and counts
 // the frame. And the feeding modes: paced waits for slow tracking instead of dropping and reports how late
 // the reader ran; realtime drops and counts what tracking cannot keep up with.
-#include "services/pipeline/dataset_runner.hpp"
+#include "services/offline/dataset_runner.hpp"
 
 #include <chrono>
 #include <cstdlib>

@@ -13,7 +13,7 @@
 
 #include "components/component_catalogue.hpp"
 #include "services/evaluation/trajectory_evaluation.hpp"
-#include "services/pipeline/dataset_runner.hpp"
+#include "services/offline/dataset_runner.hpp"
 
 namespace modslam {
 namespace {

@@ -12,7 +12,7 @@
 #include "components/component_catalogue.hpp"
 #include "components/tracking/pose_optimizer.hpp"
 #include "services/evaluation/trajectory_evaluation.hpp"
-#include "services/pipeline/dataset_runner.hpp"
+#include "services/offline/dataset_runner.hpp"
 #include "tests/support/synthetic_sequences.hpp"
 
 namespace modslam {
