@@ -2,6 +2,7 @@
 find_package(benchmark REQUIRED)
 # Benchmarks of services name their libraries; the others measure components only.
 set(MODSLAM_BENCH_LIBRARIES_dds_transport_bench modslam_io)
+set(MODSLAM_BENCH_LIBRARIES_orb_extractor_bench opencv_imgcodecs)
 set(MODSLAM_BENCH_LIBRARIES_place_recognition_bench modslam_synthetic)
 set(MODSLAM_BENCH_LIBRARIES_projection_matching_bench modslam_synthetic)
 file(GLOB MODSLAM_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
