@@ -11,6 +11,7 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "components/features/extractor_support.hpp"
 #include "components/features/orb_descriptor.hpp"
 #include "core/composition/component_registry.hpp"
 #include "core/composition/parameters.hpp"
@@ -119,115 +120,6 @@ std::vector<int> shareByArea(int total, int levels, float scale_factor) {
   return share;
 }
 
-// --- Even distribution over a level: a quadtree ------------------------------------------------------------
-
-struct QuadNode {
-  float x0, y0, x1, y1;  // the node's box [x0, x1) x [y0, y1)
-  int begin, end;        // its keypoints: order[begin, end)
-  int depth;
-  int count() const { return end - begin; }
-};
-
-// Order in which nodes are split: shallowest first, so the image is subdivided evenly (like a breadth-first
-// split, one depth at a time); within a depth the most crowded node first, as that is where splitting
-// separates the most keypoints. `begin` breaks remaining ties, so the result does not depend on the heap.
-bool splitsLater(const QuadNode& a, const QuadNode& b) {
-  if (a.depth != b.depth) return a.depth > b.depth;
-  if (a.count() != b.count()) return a.count() < b.count();
-  return a.begin > b.begin;
-}
-
-bool stronger(const std::vector<cv::KeyPoint>& keypoints, int a, int b) {
-  const float ra = keypoints[static_cast<std::size_t>(a)].response;
-  const float rb = keypoints[static_cast<std::size_t>(b)].response;
-  return ra > rb || (ra == rb && a < b);
-}
-
-// Indices (ascending) of at most `target` keypoints spread evenly over `region`: nodes are split into
-// quadrants until there are `target` non-empty nodes (or none can be split), then each node keeps its
-// strongest keypoint. Even spread matters more than raw strength for pose estimation: clustered features
-// constrain the pose poorly.
-std::vector<int> distributeEvenly(const std::vector<cv::KeyPoint>& keypoints, const cv::Rect& region,
-                                  int target) {
-  std::vector<int> selected;
-  if (target <= 0 || keypoints.empty()) return selected;
-
-  std::vector<int> order(keypoints.size());
-  for (std::size_t i = 0; i < order.size(); ++i)
-    order[i] = static_cast<int>(i);
-  auto x = [&](int i) { return keypoints[static_cast<std::size_t>(i)].pt.x; };
-  auto y = [&](int i) { return keypoints[static_cast<std::size_t>(i)].pt.y; };
-
-  std::vector<QuadNode> heap;  // nodes that can still be split
-  std::vector<QuadNode> done;  // nodes with one keypoint
-  std::size_t nodes = 0;
-  auto add = [&](const QuadNode& node) {
-    if (node.count() == 0) return;
-    ++nodes;
-    // Keypoints are distinct integer pixels, so a node under one pixel holds one; the size test only
-    // guarantees termination should two ever coincide.
-    if (node.count() == 1 || (node.x1 - node.x0 < 1.0f && node.y1 - node.y0 < 1.0f)) {
-      done.push_back(node);
-    } else {
-      heap.push_back(node);
-      std::push_heap(heap.begin(), heap.end(), splitsLater);
-    }
-  };
-
-  // Roots: about square strips along the longer side, so that quadrants stay about square on wide images.
-  const float x0 = static_cast<float>(region.x), y0 = static_cast<float>(region.y);
-  const float x1 = static_cast<float>(region.x + region.width),
-              y1 = static_cast<float>(region.y + region.height);
-  const bool wide = region.width >= region.height;
-  const int strips =
-      std::max(1, static_cast<int>(std::lround(wide ? static_cast<double>(region.width) / region.height
-                                                    : static_cast<double>(region.height) / region.width)));
-  int begin = 0;
-  for (int k = 0; k < strips; ++k) {
-    const float lo = wide ? x0 + (x1 - x0) * k / strips : y0 + (y1 - y0) * k / strips;
-    const float hi = k + 1 == strips
-                         ? (wide ? x1 : y1)
-                         : (wide ? x0 + (x1 - x0) * (k + 1) / strips : y0 + (y1 - y0) * (k + 1) / strips);
-    const auto last =
-        std::partition(order.begin() + begin, order.end(), [&](int i) { return (wide ? x(i) : y(i)) < hi; });
-    const int end = static_cast<int>(last - order.begin());
-    add(wide ? QuadNode{lo, y0, hi, y1, begin, end, 0} : QuadNode{x0, lo, x1, hi, begin, end, 0});
-    begin = end;
-  }
-
-  while (nodes < static_cast<std::size_t>(target) && !heap.empty()) {
-    std::pop_heap(heap.begin(), heap.end(), splitsLater);
-    const QuadNode node = heap.back();
-    heap.pop_back();
-    --nodes;
-    const float xm = 0.5f * (node.x0 + node.x1), ym = 0.5f * (node.y0 + node.y1);
-    const auto first = order.begin() + node.begin, last = order.begin() + node.end;
-    const auto top_end = std::partition(first, last, [&](int i) { return y(i) < ym; });
-    const auto top_mid = std::partition(first, top_end, [&](int i) { return x(i) < xm; });
-    const auto bottom_mid = std::partition(top_end, last, [&](int i) { return x(i) < xm; });
-    auto index = [&](auto it) { return static_cast<int>(it - order.begin()); };
-    const int depth = node.depth + 1;
-    add({node.x0, node.y0, xm, ym, node.begin, index(top_mid), depth});
-    add({xm, node.y0, node.x1, ym, index(top_mid), index(top_end), depth});
-    add({node.x0, ym, xm, node.y1, index(top_end), index(bottom_mid), depth});
-    add({xm, ym, node.x1, node.y1, index(bottom_mid), node.end, depth});
-  }
-
-  selected.reserve(nodes);
-  for (const auto* group : {&done, &heap})
-    for (const QuadNode& node : *group)
-      selected.push_back(*std::min_element(order.begin() + node.begin, order.begin() + node.end,
-                                           [&](int a, int b) { return stronger(keypoints, a, b); }));
-  // The last split can overshoot by up to three nodes; drop the weakest to honour the budget exactly.
-  if (selected.size() > static_cast<std::size_t>(target)) {
-    std::nth_element(selected.begin(), selected.begin() + target, selected.end(),
-                     [&](int a, int b) { return stronger(keypoints, a, b); });
-    selected.resize(static_cast<std::size_t>(target));
-  }
-  std::sort(selected.begin(), selected.end());
-  return selected;
-}
-
 // First index of grid cell k when `length` pixels are cut into `cells` cells; pixel p belongs to cell
 // p * cells / length, and this is the inverse of that rounding.
 int cellStart(int k, int length, int cells) {
@@ -266,6 +158,10 @@ void OrbExtractor::registerWith(ComponentRegistry& registry) {
   registry.add<FComponent<ImageFeatureInput>, OrbExtractor>(
       "orb_extractor",
       "ORB: FAST on a scale pyramid, quadtree-distributed, with OpenCV's 256-bit ORB descriptor");
+}
+
+std::optional<DescriptorKind> OrbExtractor::producedDescriptors() const {
+  return kOrbDescriptorKind;
 }
 
 FeatureSet OrbExtractor::extract(const ImageFeatureInput& input) {
@@ -347,9 +243,7 @@ float OrbExtractor::orientation(const cv::Mat& level, int x, int y) const {
 
 OrbExtraction OrbExtractor::extractWithPyramid(const ImageFeatureInput& input) {
   const cv::Mat& grey = input.grey;
-  if (!grey.empty() && grey.type() != CV_8UC1)
-    throw std::invalid_argument("orb_extractor: the image must be CV_8UC1 (grey), got type " +
-                                std::to_string(grey.type()));
+  requireGreyImage(grey, "orb_extractor");
 
   OrbExtraction result;
   FeatureSet& features = result.features;
@@ -444,10 +338,7 @@ OrbExtraction OrbExtractor::extractWithPyramid(const ImageFeatureInput& input) {
     }
   }
 
-  const PinholeCamera* camera = input.camera;
-  if (camera && !camera->distortion().isZero())
-    for (Keypoint& kp : features.keypoints)
-      kp.undistorted = camera->undistort(kp.raw.cast<double>()).cast<float>();
+  undistortKeypoints(features.keypoints, input.camera);
 
   features.descriptors.create(static_cast<int>(features.keypoints.size()), kOrbDescriptorBytes, CV_8UC1);
   if (!descriptor_bytes.empty())

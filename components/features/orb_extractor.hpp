@@ -27,6 +27,7 @@
 // (possible with edge_threshold < 18) has a few tests in the reflect-101 border cv::ORB adds to every level.
 #pragma once
 
+#include <optional>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -80,6 +81,8 @@ class OrbExtractor : public FComponent<ImageFeatureInput> {
   // Throws std::invalid_argument for an image that is not CV_8UC1; an empty image gives no features.
   // Not reentrant: one instance per thread (it reuses scratch buffers between calls).
   FeatureSet extract(const ImageFeatureInput& input) override;
+  // kOrbDescriptorKind.
+  std::optional<DescriptorKind> producedDescriptors() const override;
   // The same features plus the pyramid they were detected in (a fresh allocation each call, the caller's
   // to keep).
   OrbExtraction extractWithPyramid(const ImageFeatureInput& input);

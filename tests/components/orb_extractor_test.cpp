@@ -15,49 +15,13 @@
 #include "components/features/orb_descriptor.hpp"
 #include "core/composition/component_registry.hpp"
 #include "core/composition/parameters.hpp"
+#include "tests/support/extractor_checks.hpp"
+#include "tests/support/textured_image.hpp"
 
 namespace modslam {
 namespace {
 
-// A richly textured synthetic scene: smooth random shading, a few hundred random shapes (discs, boxes,
-// triangles, strokes) and mild sensor noise. Deterministic for a given seed.
-cv::Mat texturedImage(cv::Size size, std::uint64_t seed) {
-  cv::RNG rng(seed);
-  cv::Mat coarse(size.height / 16 + 2, size.width / 16 + 2, CV_8UC1);
-  rng.fill(coarse, cv::RNG::UNIFORM, 40, 216);
-  cv::Mat image;
-  cv::resize(coarse, image, size, 0, 0, cv::INTER_CUBIC);
-  const int shapes = size.area() / 900;
-  for (int i = 0; i < shapes; ++i) {
-    const cv::Scalar grey(rng.uniform(0, 256));
-    const cv::Point c(rng.uniform(0, size.width), rng.uniform(0, size.height));
-    const int r = rng.uniform(4, 28);
-    switch (i % 4) {
-      case 0:
-        cv::circle(image, c, r, grey, cv::FILLED, cv::LINE_AA);
-        break;
-      case 1:
-        cv::rectangle(image, cv::Rect(c.x, c.y, r, rng.uniform(4, 28)), grey, cv::FILLED);
-        break;
-      case 2: {
-        std::vector<cv::Point> corners;
-        for (int k = 0; k < 3; ++k)
-          corners.push_back(c + cv::Point(rng.uniform(-r, r), rng.uniform(-r, r)));
-        cv::fillConvexPoly(image, corners, grey, cv::LINE_AA);
-        break;
-      }
-      default:
-        cv::line(image, c, c + cv::Point(rng.uniform(-40, 40), rng.uniform(-40, 40)), grey, rng.uniform(1, 4),
-                 cv::LINE_AA);
-    }
-  }
-  cv::Mat noise(size, CV_16SC1);
-  rng.fill(noise, cv::RNG::NORMAL, 0, 3);
-  cv::Mat noisy;
-  cv::add(image, noise, noisy, cv::noArray(), CV_8UC1);
-  cv::GaussianBlur(noisy, image, cv::Size(3, 3), 0.7);
-  return image;
-}
+using testing::texturedImage;
 
 FeatureSet extractFrom(OrbExtractor& extractor, const cv::Mat& grey, const PinholeCamera* camera = nullptr) {
   return extractor.extract(ImageFeatureInput{grey, camera});
@@ -136,6 +100,21 @@ TEST(OrbExtractor, MeetsRequestedCountAndSpreadsFeaturesOverTheImage) {
   EXPECT_GT(per_octave[0], per_octave[4]);
   // No cluster: the densest cell holds a small fraction of all features.
   EXPECT_LT(*std::max_element(cells.begin(), cells.end()), static_cast<int>(f.size()) / 10);
+}
+
+// The checks every binary extractor's tests run (tests/support/extractor_checks.hpp), on ORB.
+TEST(OrbExtractor, PassesTheChecksOfEveryExtractor) {
+  OrbExtractor extractor(OrbExtractorOptions{}), another(OrbExtractorOptions{});
+  const cv::Mat image = texturedImage({640, 480}, 1);
+  testing::expectWellFormedFeatures(extractor, image, kOrbDescriptorKind, 1000);
+  testing::expectUndistortedWithTheCamera(extractor, texturedImage({640, 480}, 11));
+  testing::expectDeterministic(extractor, another, image);
+  // ORB's levels are 1.2 apart: the same texture at half the resolution is log(2) / log(1.2) = 3.8 levels
+  // finer.
+  const testing::HalfScaleMatches m = testing::matchAgainstHalfScale(extractor, image);
+  ASSERT_GE(m.matches, 30u);
+  EXPECT_NEAR(m.median_scale_ratio, 2.0, 0.3);
+  EXPECT_NEAR(m.median_level_difference, 4.0, 1.0);
 }
 
 TEST(OrbExtractor, SharesFeaturesBetweenLevelsByArea) {
