@@ -1,5 +1,6 @@
 #include "components/component_catalogue.hpp"
 
+#include "components/features/brisk_extractor.hpp"
 #include "components/features/orb_extractor.hpp"
 #include "components/features/rgbd_depth_association.hpp"
 #include "components/features/stereo_depth_association.hpp"
@@ -28,6 +29,7 @@ namespace modslam {
 void registerBuiltinComponents(ComponentRegistry& registry) {
   // F
   OrbExtractor::registerWith(registry);
+  BriskExtractor::registerWith(registry);
   RgbdDepthAssociation::registerWith(registry);
   StereoDepthAssociation::registerWith(registry);
   HierarchicalVocabulary::registerWith(registry);
