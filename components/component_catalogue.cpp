@@ -1,5 +1,6 @@
 #include "components/component_catalogue.hpp"
 
+#include "components/features/akaze_extractor.hpp"
 #include "components/features/brisk_extractor.hpp"
 #include "components/features/orb_extractor.hpp"
 #include "components/features/rgbd_depth_association.hpp"
@@ -30,6 +31,7 @@ void registerBuiltinComponents(ComponentRegistry& registry) {
   // F
   OrbExtractor::registerWith(registry);
   BriskExtractor::registerWith(registry);
+  AkazeExtractor::registerWith(registry);
   RgbdDepthAssociation::registerWith(registry);
   StereoDepthAssociation::registerWith(registry);
   HierarchicalVocabulary::registerWith(registry);
