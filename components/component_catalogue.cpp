@@ -1,5 +1,7 @@
 #include "components/component_catalogue.hpp"
 
+#include "components/features/akaze_extractor.hpp"
+#include "components/features/brisk_extractor.hpp"
 #include "components/features/orb_extractor.hpp"
 #include "components/features/rgbd_depth_association.hpp"
 #include "components/features/stereo_depth_association.hpp"
@@ -28,6 +30,8 @@ namespace modslam {
 void registerBuiltinComponents(ComponentRegistry& registry) {
   // F
   OrbExtractor::registerWith(registry);
+  BriskExtractor::registerWith(registry);
+  AkazeExtractor::registerWith(registry);
   RgbdDepthAssociation::registerWith(registry);
   StereoDepthAssociation::registerWith(registry);
   HierarchicalVocabulary::registerWith(registry);
