@@ -8,7 +8,7 @@ tracking:
   rgbd_depth: {component: rgbd_depth_association, params: {min_depth: 0.1, max_depth: 8.0}}
   stereo_depth: {component: stereo_depth_association}
   motion: {component: constant_velocity}
-  matcher: {component: projection_matcher, params: {max_descriptor_distance: 100, ratio: 0.8}}
+  matcher: {component: projection_matcher, params: {max_descriptor_distance: 0.39, ratio: 0.8}}
   pose: {component: ceres_pose_optimizer, params: {rounds: 4, iterations_per_round: 10}}
   relocalizer: {component: pnp_relocalizer}
   landmarks: {component: depth_landmark_creator, params: {close_depth_baselines: 40, min_new: 100}}

@@ -268,6 +268,10 @@ void OrbExtractor::registerWith(ComponentRegistry& registry) {
       "ORB: FAST on a scale pyramid, quadtree-distributed, with OpenCV's 256-bit ORB descriptor");
 }
 
+std::optional<DescriptorKind> OrbExtractor::producedDescriptors() const {
+  return kOrbDescriptorKind;
+}
+
 FeatureSet OrbExtractor::extract(const ImageFeatureInput& input) {
   return extractWithPyramid(input).features;
 }

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "components/features/orb_descriptor.hpp"
+#include "components/features/descriptor_matching.hpp"
 #include "core/composition/component_registry.hpp"
 
 namespace modslam {
@@ -42,8 +42,8 @@ void validate(const StereoDepthAssociation::Options& o, const ConfigKeyPath& key
   const auto fail = [&](const std::string& key, const std::string& expectation) {
     throw ConfigError(key_path(key) + ": must be " + expectation);
   };
-  if (o.max_descriptor_distance < 0 || o.max_descriptor_distance > 8 * kOrbDescriptorBytes)
-    fail("max_descriptor_distance", "an integer in [0, 256] (bits)");
+  if (!isDistanceFraction(o.max_descriptor_distance))
+    fail("max_descriptor_distance", kDistanceFractionExpectation);
   if (!(o.min_depth > 0) || !std::isfinite(o.min_depth)) fail("min_depth", "a positive number of metres");
   if (!(o.max_depth > o.min_depth) || !std::isfinite(o.max_depth))
     fail("max_depth", "a finite number of metres greater than min_depth");
@@ -59,7 +59,7 @@ void validate(const StereoDepthAssociation::Options& o, const ConfigKeyPath& key
 
 StereoDepthAssociation::Options readOptions(Parameters& p) {
   StereoDepthAssociation::Options o;
-  o.max_descriptor_distance = p.get<int>("max_descriptor_distance", o.max_descriptor_distance);
+  o.max_descriptor_distance = p.get<double>("max_descriptor_distance", o.max_descriptor_distance);
   o.min_depth = p.get<double>("min_depth", o.min_depth);
   o.max_depth = p.get<double>("max_depth", o.max_depth);
   o.patch_radius = p.get<int>("patch_radius", o.patch_radius);
@@ -74,13 +74,8 @@ StereoDepthAssociation::Options readOptions(Parameters& p) {
 void checkFeatures(const FeatureSet* features, const char* which) {
   const std::string prefix = std::string("stereo depth association: ") + which + " features ";
   if (!features) throw std::invalid_argument(prefix + "missing");
-  if (features->descriptor_kind != kOrbDescriptorKind)
-    throw std::invalid_argument(prefix + "have descriptor kind '" + features->descriptor_kind.name + "', not '" +
-                                kOrbDescriptorKind.name + "'");
-  const cv::Mat& d = features->descriptors;
-  if (d.rows != static_cast<int>(features->size()) ||
-      (features->size() > 0 && (d.type() != CV_8UC1 || d.cols != kOrbDescriptorBytes)))
-    throw std::invalid_argument(prefix + "need one CV_8UC1 row of 32 bytes per keypoint");
+  if (const std::string problem = binaryDescriptorProblem(*features); !problem.empty())
+    throw std::invalid_argument(prefix + "have " + problem);
   const int levels = static_cast<int>(features->pyramid.scale.size());
   for (const Keypoint& kp : features->keypoints)
     if (kp.octave < 0 || kp.octave >= levels)
@@ -493,6 +488,10 @@ FeatureSet StereoDepthAssociation::extract(const StereoDepthInput& input) {
   if (!input.camera) throw std::invalid_argument("stereo depth association: no camera given");
   checkFeatures(input.left, "left");
   checkFeatures(input.right, "right");
+  if (input.left->descriptor_kind != input.right->descriptor_kind)
+    throw std::invalid_argument("stereo depth association: left features have " +
+                                describe(input.left->descriptor_kind) + " descriptors, right features " +
+                                describe(input.right->descriptor_kind));
   const PinholeCamera& camera = input.camera->camera;
   checkImage(input.left_grey, camera, "left");
   checkImage(input.right_grey, camera, "right");
@@ -506,6 +505,8 @@ FeatureSet StereoDepthAssociation::extract(const StereoDepthInput& input) {
   result.right_u.assign(left.size(), -1.0f);
   if (left.size() == 0 || right.size() == 0) return result;
 
+  const int descriptor_bytes = left.descriptor_kind.bytes();
+  const int max_descriptor_distance = distanceInBits(options_.max_descriptor_distance, left.descriptor_kind);
   const float bf = static_cast<float>(input.camera->bf());
   const float min_disparity = bf / static_cast<float>(options_.max_depth);
   const float max_disparity = bf / static_cast<float>(options_.min_depth);
@@ -520,7 +521,7 @@ FeatureSet StereoDepthAssociation::extract(const StereoDepthInput& input) {
     const int row = nearestPixel(v);
     if (row < 0 || row >= camera.height()) continue;
 
-    int best_distance = options_.max_descriptor_distance + 1;
+    int best_distance = max_descriptor_distance + 1;
     int best_right = -1;
     const auto [begin, end] = index.range(row, u - max_disparity, u - min_disparity);
     for (int position = begin; position < end; ++position) {
@@ -529,7 +530,8 @@ FeatureSet StereoDepthAssociation::extract(const StereoDepthInput& input) {
       if (std::abs(candidate.octave - kp.octave) > kMaxOctaveDifference) continue;
       if (std::abs(candidate.undistorted.y() - v) > kRowBandPerScale * right.pyramid.scale[candidate.octave])
         continue;
-      const int distance = orbDistance(left.descriptors, static_cast<int>(i), right.descriptors, j);
+      const int distance = hammingDistance(left.descriptors.ptr<std::uint8_t>(static_cast<int>(i)),
+                                           right.descriptors.ptr<std::uint8_t>(j), descriptor_bytes);
       if (distance < best_distance) {
         best_distance = distance;
         best_right = j;
@@ -560,9 +562,14 @@ FeatureSet StereoDepthAssociation::extract(const StereoDepthInput& input) {
   return result;
 }
 
+std::string StereoDepthAssociation::descriptorRefusal(const DescriptorKind& kind) const {
+  return binaryDescriptorRefusal(kName, kind);
+}
+
 void StereoDepthAssociation::registerWith(ComponentRegistry& registry) {
   registry.add<FComponent<StereoDepthInput>, StereoDepthAssociation>(
-      kName, "rectified stereo: ORB match along the row band, SAD patch refinement, sub-pixel depth");
+      kName,
+      "rectified stereo: binary descriptor match along the row band, SAD patch refinement, sub-pixel depth");
 }
 
 }  // namespace modslam

@@ -2,11 +2,13 @@
 // match in the right image and the depth that disparity implies (a C1 left-right search kept inside the F
 // component, because its result is a property of the left features, not a correspondence anyone stores).
 //
-//   inputs:     StereoDepthInput: ORB features of both images (undistorted == raw on rectified images), both
+//   inputs:     StereoDepthInput: features of both images (binary descriptors of one kind) (undistorted ==
+//   raw on rectified images), both
 //               rectified grey images (CV_8UC1, for the patch refinement) and the rectified StereoCamera.
 //   output:     FeatureSet: a copy of the left features with `right_u` (sub-pixel right-image u) and `depth`
 //               = bf / (u_left - right_u) in metres; both are -1 for features without an accepted match.
-//   parameters: max_descriptor_distance (75 of 256 bits), min_depth (0.1 m), max_depth (20 m),
+//   parameters: max_descriptor_distance (0.293 of the descriptor's bits: 75 of ORB's 256), min_depth (0.1 m),
+//   max_depth (20 m),
 //               patch_radius (5) and search_radius (5) in pixels of the feature's octave,
 //               min_patch_correlation (0.8).
 //
@@ -35,9 +37,10 @@ class ComponentRegistry;
 class StereoDepthAssociation : public FComponent<StereoDepthInput> {
  public:
   struct Options {
-    // Midway between ORB-SLAM-style "high" (100) and "low" (50) thresholds: stereo views are nearly the same
-    // viewpoint, so a true match is close, but rectification and the other camera's noise cost some bits.
-    int max_descriptor_distance = 75;
+    // A fraction of the descriptor's bits (round(0.293 * 256) = 75), midway between ORB-SLAM-style "high"
+    // (100 of 256) and "low" (50) thresholds: stereo views are nearly the same viewpoint, so a true match is
+    // close, but rectification and the other camera's noise cost some bits.
+    double max_descriptor_distance = 0.293;
     double min_depth = 0.1;
     // Beyond this the disparity is a few pixels and a sub-pixel error is a large depth error.
     double max_depth = 20.0;
@@ -57,9 +60,11 @@ class StereoDepthAssociation : public FComponent<StereoDepthInput> {
   explicit StereoDepthAssociation(Parameters& parameters);
   explicit StereoDepthAssociation(const Options& options);
 
-  // Throws std::invalid_argument when an input is missing or inconsistent: descriptors that are not ORB or
-  // not one row per keypoint, images that are not CV_8UC1 of the camera's size, octaves outside the pyramid.
+  // Throws std::invalid_argument when an input is missing or inconsistent: descriptors that are not binary
+  // rows of their kind, one per keypoint, left and right of different kinds, images that are not CV_8UC1 of
+  // the camera's size, octaves outside the pyramid.
   FeatureSet extract(const StereoDepthInput& input) override;
+  std::string descriptorRefusal(const DescriptorKind& kind) const override;
 
   const Options& options() const { return options_; }
 

@@ -13,7 +13,7 @@
 #include <Eigen/Geometry>
 #include <ceres/ceres.h>
 
-#include "components/features/orb_descriptor.hpp"
+#include "components/features/descriptor_matching.hpp"
 #include "components/optimisation/input_checks.hpp"
 #include "components/optimisation/left_se3_manifold.hpp"
 #include "components/optimisation/stereo_reprojection.hpp"
@@ -100,12 +100,6 @@ class TwoWayReprojectionCost final : public ceres::SizedCostFunction<4, kPoseAmb
   const LandmarkPair* pair_;
   const Intrinsics* intrinsics_;
 };
-
-bool hasOrbDescriptors(const FeatureSet& features) {
-  return features.descriptor_kind == kOrbDescriptorKind && features.descriptors.type() == CV_8UC1 &&
-         features.descriptors.cols == kOrbDescriptorBytes &&
-         static_cast<std::size_t>(features.descriptors.rows) == features.size();
-}
 
 double inverseSigma(const FeatureSet& features, FeatureIndex f) {
   const int octave = features.keypoints[f].octave;
@@ -252,8 +246,8 @@ RigidLoopVerifier::Options validated(const RigidLoopVerifier::Options& o, const 
     throw ConfigError(key_path(key) + ": must be " + expectation);
   };
   if (!(o.ratio > 0 && o.ratio <= 1)) fail("ratio", "a number in (0, 1]");
-  if (o.max_descriptor_distance < 1 || o.max_descriptor_distance > 8 * kOrbDescriptorBytes)
-    fail("max_descriptor_distance", "an integer in [1, 256]");
+  if (!isDistanceFraction(o.max_descriptor_distance))
+    fail("max_descriptor_distance", kDistanceFractionExpectation);
   // RANSAC draws three pairs and needs a fourth to tell a model from a coincidence.
   if (o.min_matches < 4) fail("min_matches", "an integer >= 4");
   if (o.ransac_iterations < 1) fail("ransac_iterations", "an integer >= 1");
@@ -267,7 +261,7 @@ RigidLoopVerifier::Options validated(const RigidLoopVerifier::Options& o, const 
 RigidLoopVerifier::Options readOptions(Parameters& p) {
   RigidLoopVerifier::Options o;
   o.ratio = p.get<double>("ratio", o.ratio);
-  o.max_descriptor_distance = p.get<int>("max_descriptor_distance", o.max_descriptor_distance);
+  o.max_descriptor_distance = p.get<double>("max_descriptor_distance", o.max_descriptor_distance);
   o.min_matches = p.get<int>("min_matches", o.min_matches);
   o.ransac_iterations = p.get<int>("ransac_iterations", o.ransac_iterations);
   o.chi2 = p.get<double>("chi2", o.chi2);
@@ -298,6 +292,10 @@ RigidLoopVerifier::RigidLoopVerifier(const Options& options)
       fuser_(fuserOptions(options_)),
       refiner_(refinerOptions(options_)) {}
 
+std::string RigidLoopVerifier::descriptorRefusal(const DescriptorKind& kind) const {
+  return binaryDescriptorRefusal("rigid_loop_verifier", kind);
+}
+
 void RigidLoopVerifier::registerWith(ComponentRegistry& registry) {
   registry.add<CComponent<LoopVerificationInput, C6SampleSample>, RigidLoopVerifier>(
       "rigid_loop_verifier",
@@ -322,11 +320,14 @@ CorrespondenceSet<C6SampleSample> RigidLoopVerifier::match(const LoopVerificatio
   const auto reject = [&](SampleId id, const std::string& reason) {
     last_rejection_ += "keyframe " + std::to_string(id.value) + ": " + reason + "\n";
   };
-  if (!hasOrbDescriptors(current_features)) {
+  if (const std::string problem = binaryDescriptorProblem(current_features); !problem.empty()) {
     for (const SampleId id : input.candidates)
-      reject(id, "the current keyframe has no orb256 descriptors");
+      reject(id, "the current keyframe's " + problem);
     return out;
   }
+  const int descriptor_bytes = current_features.descriptor_kind.bytes();
+  const int max_descriptor_distance =
+      distanceInBits(options_.max_descriptor_distance, current_features.descriptor_kind);
   for (const SampleId id : input.candidates) {
     const auto candidate = map.keyframe(id);
     if (!candidate || id == input.current) {
@@ -334,14 +335,16 @@ CorrespondenceSet<C6SampleSample> RigidLoopVerifier::match(const LoopVerificatio
       continue;
     }
     const FeatureSet& candidate_features = *candidate->sample.features;
-    if (!hasOrbDescriptors(candidate_features)) {
-      reject(id, "no orb256 descriptors");
+    if (const std::string problem = descriptorPairProblem(current_features, "the current keyframe",
+                                                          candidate_features, "the candidate");
+        !problem.empty()) {
+      reject(id, problem);
       continue;
     }
 
     const std::vector<C1FeatureFeature> matches = matchNearestDescriptors(
         current_features.descriptors, current_with_landmarks, candidate_features.descriptors,
-        featuresWithLandmarks(*candidate, map), options_.max_descriptor_distance, options_.ratio);
+        featuresWithLandmarks(*candidate, map), descriptor_bytes, max_descriptor_distance, options_.ratio);
     const auto min_matches = static_cast<std::size_t>(options_.min_matches);
     if (matches.size() < min_matches) {
       reject(id,

@@ -13,11 +13,13 @@
 //               keypoints with 1 px noise at octave 0.
 //               lastRejection() says why each candidate tried was refused; lastMatches() gives the
 //               accepted candidate's landmark pairs.
-//   parameters: ratio (0.75), max_descriptor_distance (50), min_matches (20), ransac_iterations (300),
+//   parameters: ratio (0.75), max_descriptor_distance (0.195 of the descriptor's bits: 50 of ORB's 256),
+//               min_matches (20), ransac_iterations (300),
 //               chi2 (9.210), min_inliers (20), covisible_neighbours (10), min_projected_matches (40).
 //
 // Per candidate, in order, until one is accepted (as ORB-SLAM2's loop closer does):
-//  1. C1: every current feature that observes a landmark is matched by brute-force Hamming distance against
+//  1. C1: every current feature that observes a landmark is matched by brute-force Hamming distance (binary
+//     descriptors of any length; both keyframes' of one kind) against
 //     the candidate's features that observe one (ratio test against the second best, absolute bound, one
 //     current feature per candidate feature). Keyframes in the map carry no visual words, so none are used.
 //  2. RANSAC over the matched landmark pairs, each side in its own keyframe's camera frame: a minimal set of
@@ -40,10 +42,11 @@
 // or keyframe pose is left out (with fewer than min_matches left the candidate is refused, saying so), and
 // the final fit is the pose optimiser's, which leaves such matches out too.
 //
-// Defaults are ORB-SLAM2's: ratio 0.75 and the bound 50 (TH_LOW) of its loop matching, 20 matches to try the
-// solver, RANSAC with 300 iterations and 20 inliers, chi2 9.210 (99% for 2 dof, its Sim3Solver's bound), 20
-// inliers after optimisation and 40 after the projection search. Its loop search also takes every keyframe
-// covisible with the candidate; the 10 strongest hold nearly all the landmarks the current keyframe can see.
+// Defaults are ORB-SLAM2's: ratio 0.75 and the bound 50 of 256 bits (TH_LOW) of its loop matching, 20 matches
+// to try the solver, RANSAC with 300 iterations and 20 inliers, chi2 9.210 (99% for 2 dof, its Sim3Solver's
+// bound), 20 inliers after optimisation and 40 after the projection search. Its loop search also takes every
+// keyframe covisible with the candidate; the 10 strongest hold nearly all the landmarks the current keyframe
+// can see.
 //
 // Not thread-safe: an instance keeps the last call's diagnostics and its fuser's buffers.
 #pragma once
@@ -64,9 +67,10 @@ class ComponentRegistry;
 class RigidLoopVerifier : public CComponent<LoopVerificationInput, C6SampleSample> {
  public:
   struct Options {
-    double ratio = 0.75;               // best Hamming distance must be below ratio * second best
-    int max_descriptor_distance = 50;  // bits of 256, for the C1 matching and the guided search
-    int min_matches = 20;              // descriptor matches to try RANSAC, and RANSAC inliers to refine
+    double ratio = 0.75;  // best Hamming distance must be below ratio * second best
+    // Fraction of the descriptor's bits (round(0.195 * 256) = 50), for the C1 matching and the guided search.
+    double max_descriptor_distance = 0.195;
+    int min_matches = 20;  // descriptor matches to try RANSAC, and RANSAC inliers to refine
     int ransac_iterations = 300;
     double chi2 = 9.210;  // reprojection bound per image, times the octave's sigma^2
     int min_inliers = 20;
@@ -80,6 +84,7 @@ class RigidLoopVerifier : public CComponent<LoopVerificationInput, C6SampleSampl
 
   // Throws std::invalid_argument when the map is missing or does not hold the current keyframe.
   CorrespondenceSet<C6SampleSample> match(const LoopVerificationInput& input) override;
+  std::string descriptorRefusal(const DescriptorKind& kind) const override;
 
   // Why each candidate tried in the last call was refused, one "keyframe N: reason" per line; empty when the
   // first candidate was accepted or none was given.

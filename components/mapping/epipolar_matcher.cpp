@@ -9,7 +9,7 @@
 
 #include <Eigen/Dense>
 
-#include "components/features/orb_descriptor.hpp"
+#include "components/features/descriptor_matching.hpp"
 
 namespace modslam {
 
@@ -51,7 +51,7 @@ std::optional<std::array<Eigen::Vector2d, 2>> clipSegment(const Eigen::Vector2d&
 EpipolarMatcher::Options readOptions(Parameters& p) {
   const EpipolarMatcher::Options defaults;
   return EpipolarMatcher::Options{
-      p.get<int>("max_descriptor_distance", defaults.max_descriptor_distance),
+      p.get<double>("max_descriptor_distance", defaults.max_descriptor_distance),
       p.get<float>("ratio", defaults.ratio),
       p.get<bool>("check_orientation", defaults.check_orientation),
       p.get<double>("chi2_epipolar", defaults.chi2_epipolar),
@@ -75,8 +75,8 @@ EpipolarMatcher::EpipolarMatcher(const Options& options,
   const auto require = [&](bool ok, const std::string& key, const std::string& expectation) {
     if (!ok) throw ConfigError(key_path(key) + ": must be " + expectation);
   };
-  require(options_.max_descriptor_distance > 0 && options_.max_descriptor_distance <= 256,
-          "max_descriptor_distance", "in (0, 256]");
+  require(isDistanceFraction(options_.max_descriptor_distance), "max_descriptor_distance",
+          kDistanceFractionExpectation);
   require(options_.ratio > 0 && options_.ratio <= 1, "ratio", "in (0, 1]");
   require(options_.chi2_epipolar > 0, "chi2_epipolar", "positive");
   require(options_.min_depth > 0, "min_depth", "positive");
@@ -88,9 +88,10 @@ CorrespondenceSet<C1FeatureFeature> EpipolarMatcher::match(const EpipolarMatchIn
     throw std::invalid_argument("epipolar_matcher: features1, features2 and camera are required");
   const FeatureSet& f1 = *in.features1;
   const FeatureSet& f2 = *in.features2;
-  if (f1.descriptor_kind != kOrbDescriptorKind || f2.descriptor_kind != kOrbDescriptorKind)
-    throw std::invalid_argument("epipolar_matcher: descriptors are '" + f1.descriptor_kind.name + "' and '" +
-                                f2.descriptor_kind.name + "', expected '" + kOrbDescriptorKind.name + "'");
+  if (const std::string problem = descriptorPairProblem(f1, "keyframe 1", f2, "keyframe 2"); !problem.empty())
+    throw std::invalid_argument("epipolar_matcher: " + problem);
+  const int descriptor_bytes = f1.descriptor_kind.bytes();
+  const int max_descriptor_distance = distanceInBits(options_.max_descriptor_distance, f1.descriptor_kind);
   CorrespondenceSet<C1FeatureFeature> out;
   const PinholeCamera& camera = *in.camera;
   const ScalePyramid& pyramid2 = f2.pyramid;
@@ -173,7 +174,8 @@ CorrespondenceSet<C1FeatureFeature> EpipolarMatcher::match(const EpipolarMatchIn
       if (epipole && (x2 - *epipole).norm() < 10.0 * pyramid2.scale[kp2.octave]) continue;
       const double residual = line.head<2>().dot(x2) + line.z();
       if (residual * residual > options_.chi2_epipolar * pyramid2.sigma2[kp2.octave] * line_norm2) continue;
-      const int distance = orbDistance(f1.descriptors, int(i), f2.descriptors, int(j));
+      const int distance = hammingDistance(f1.descriptors.ptr<std::uint8_t>(int(i)),
+                                           f2.descriptors.ptr<std::uint8_t>(int(j)), descriptor_bytes);
       if (distance < best) {
         second = best;
         second_octave = best_octave;
@@ -185,7 +187,7 @@ CorrespondenceSet<C1FeatureFeature> EpipolarMatcher::match(const EpipolarMatchIn
         second_octave = kp2.octave;
       }
     }
-    if (best > options_.max_descriptor_distance) continue;
+    if (best > max_descriptor_distance) continue;
     // As in the projection matcher: the same corner detected at two octaves is not an ambiguity.
     if (best_octave == second_octave && best > options_.ratio * second) continue;
     Claim& claim = claims[best_feature];
@@ -231,6 +233,10 @@ CorrespondenceSet<C1FeatureFeature> EpipolarMatcher::match(const EpipolarMatchIn
   std::sort(out.items.begin(), out.items.end(),
             [](const C1FeatureFeature& x, const C1FeatureFeature& y) { return x.query < y.query; });
   return out;
+}
+
+std::string EpipolarMatcher::descriptorRefusal(const DescriptorKind& kind) const {
+  return binaryDescriptorRefusal("epipolar_matcher", kind);
 }
 
 void EpipolarMatcher::registerWith(ComponentRegistry& registry) {

@@ -2,14 +2,16 @@
 // landmark yet, searching along epipolar lines, so the triangulator can create landmarks from them.
 // Registered as "epipolar_matcher".
 //
-//   inputs:     EpipolarMatchInput: both FeatureSets (orb256 descriptors), an optional FeatureGrid over
+//   inputs:     EpipolarMatchInput: both FeatureSets (binary descriptors of one kind), an optional
+//   FeatureGrid over
 //               keyframe 2, both T_world_camera poses, the shared ideal camera, optional `taken` masks.
 //   output:     CorrespondenceSet<C1FeatureFeature>, query in keyframe 1, train in keyframe 2, one-to-one,
 //               ordered by query.
-//   parameters: max_descriptor_distance (50 of 256 bits, ORB-SLAM2's TH_LOW), ratio (0.6, best vs second
-//               best on the same octave), check_orientation (true: keep the dominant rotation bins),
-//               chi2_epipolar (3.84: a candidate's squared distance to the line, in units of its octave's
-//               sigma^2, 95% of a 1-dof chi-square), min_depth (0.1 m), max_depth (20 m).
+//   parameters: max_descriptor_distance (0.195 of the descriptor's bits: ORB-SLAM2's TH_LOW, 50 of 256),
+//               ratio (0.6, best vs second best on the same octave), check_orientation (true: keep the
+//               dominant rotation bins), chi2_epipolar (3.84: a candidate's squared distance to the line, in
+//               units of its octave's sigma^2, 95% of a 1-dof chi-square), min_depth (0.1 m), max_depth (20
+//               m).
 //
 // Without a vocabulary (issue 6) the candidates come from geometry alone: the ray of a keyframe-1 feature,
 // between min_depth and max_depth in front of both cameras, projects into keyframe 2 as a segment of its
@@ -36,7 +38,7 @@ namespace modslam {
 class EpipolarMatcher : public CComponent<EpipolarMatchInput, C1FeatureFeature> {
  public:
   struct Options {
-    int max_descriptor_distance = 50;
+    double max_descriptor_distance = 0.195;  // fraction of the descriptor's bits (round(0.195 * 256) = 50)
     float ratio = 0.6f;
     bool check_orientation = true;
     double chi2_epipolar = 3.84;
@@ -47,8 +49,10 @@ class EpipolarMatcher : public CComponent<EpipolarMatchInput, C1FeatureFeature> 
   explicit EpipolarMatcher(const Options& options);
   explicit EpipolarMatcher(Parameters& parameters);
 
-  // Throws std::invalid_argument for missing inputs or descriptors that are not orb256.
+  // Throws std::invalid_argument for missing inputs, descriptors that are not binary rows of their kind or
+  // two FeatureSets of different kinds.
   CorrespondenceSet<C1FeatureFeature> match(const EpipolarMatchInput& input) override;
+  std::string descriptorRefusal(const DescriptorKind& kind) const override;
 
   const Options& options() const { return options_; }
   static void registerWith(ComponentRegistry& registry);

@@ -6,7 +6,7 @@
 #include <optional>
 #include <stdexcept>
 
-#include "components/features/orb_descriptor.hpp"
+#include "components/features/descriptor_matching.hpp"
 
 namespace modslam {
 
@@ -29,7 +29,7 @@ LandmarkFuser::Options readOptions(Parameters& p) {
   const LandmarkFuser::Options defaults;
   return LandmarkFuser::Options{
       p.get<float>("radius_px", defaults.radius_px),
-      p.get<int>("max_descriptor_distance", defaults.max_descriptor_distance),
+      p.get<double>("max_descriptor_distance", defaults.max_descriptor_distance),
       p.get<double>("max_view_angle_deg", defaults.max_view_angle_deg),
   };
 }
@@ -50,8 +50,8 @@ LandmarkFuser::LandmarkFuser(const Options& options,
     if (!ok) throw ConfigError(key_path(key) + ": must be " + expectation);
   };
   require(options_.radius_px > 0, "radius_px", "positive");
-  require(options_.max_descriptor_distance > 0 && options_.max_descriptor_distance <= 256,
-          "max_descriptor_distance", "in (0, 256]");
+  require(isDistanceFraction(options_.max_descriptor_distance), "max_descriptor_distance",
+          kDistanceFractionExpectation);
   require(options_.max_view_angle_deg > 0 && options_.max_view_angle_deg <= 180, "max_view_angle_deg",
           "in (0, 180]");
 }
@@ -60,9 +60,11 @@ CorrespondenceSet<C2FeatureLandmark> LandmarkFuser::match(const LandmarkFusionIn
   if (!in.features || !in.camera || !in.candidates)
     throw std::invalid_argument("projection_fuser: features, camera and candidates are required");
   const FeatureSet& features = *in.features;
-  if (features.descriptor_kind != kOrbDescriptorKind)
-    throw std::invalid_argument("projection_fuser: descriptors are '" + features.descriptor_kind.name +
-                                "', expected '" + kOrbDescriptorKind.name + "'");
+  if (const std::string problem = binaryDescriptorProblem(features); !problem.empty())
+    throw std::invalid_argument("projection_fuser: keyframe " + problem);
+  const int descriptor_bytes = features.descriptor_kind.bytes();
+  const int max_descriptor_distance =
+      distanceInBits(options_.max_descriptor_distance, features.descriptor_kind);
   const PinholeCamera& camera = *in.camera;
   const ScalePyramid& pyramid = features.pyramid;
   const SE3 T_camera_world = in.T_world_camera.inverse();
@@ -111,13 +113,14 @@ CorrespondenceSet<C2FeatureLandmark> LandmarkFuser::match(const LandmarkFusionIn
         bound = kChi2Stereo;
       }
       if (chi2 >= bound * pyramid.sigma2[kp.octave]) continue;
-      const int d = orbDistance(c.descriptor, features.descriptors.ptr<std::uint8_t>(int(f)));
+      const int d =
+          hammingDistance(c.descriptor, features.descriptors.ptr<std::uint8_t>(int(f)), descriptor_bytes);
       if (d < best) {
         best = d;
         best_feature = f;
       }
     }
-    if (best > options_.max_descriptor_distance) continue;
+    if (best > max_descriptor_distance) continue;
     Claim& claim = claims[best_feature];
     if (best < claim.distance) claim = Claim{best, c.landmark};
   }
@@ -128,6 +131,10 @@ CorrespondenceSet<C2FeatureLandmark> LandmarkFuser::match(const LandmarkFusionIn
       out.items.push_back(C2FeatureLandmark{static_cast<FeatureIndex>(f), claims[f].landmark,
                                             static_cast<float>(claims[f].distance)});
   return out;
+}
+
+std::string LandmarkFuser::descriptorRefusal(const DescriptorKind& kind) const {
+  return binaryDescriptorRefusal("projection_fuser", kind);
 }
 
 void LandmarkFuser::registerWith(ComponentRegistry& registry) {

@@ -3,13 +3,14 @@
 // (the feature observes nothing yet) or fuse two landmarks (it observes another one).
 // Registered as "projection_fuser".
 //
-//   inputs:     LandmarkFusionInput: the target keyframe's FeatureSet (orb256, undistorted, with right_u when
-//               it has depth), an optional FeatureGrid over it, the ideal camera, bf, the keyframe's
-//               T_world_camera and the candidate landmarks (position, descriptor, scale range, viewing
-//               direction).
+//   inputs:     LandmarkFusionInput: the target keyframe's FeatureSet (binary descriptors of any kind,
+//               undistorted, with right_u when it has depth), an optional FeatureGrid over it, the ideal
+//               camera, bf, the keyframe's T_world_camera and the candidate landmarks (position, descriptor
+//               of the features' kind, scale range, viewing direction).
 //   output:     CorrespondenceSet<C2FeatureLandmark>, one-to-one, ordered by feature.
 //   parameters: radius_px (3: search radius in level-0 pixels, times the predicted octave's scale),
-//               max_descriptor_distance (50 of 256 bits, ORB-SLAM2's TH_LOW), max_view_angle_deg (60: the
+//               max_descriptor_distance (0.195 of the descriptor's bits: ORB-SLAM2's TH_LOW, 50 of 256),
+//               max_view_angle_deg (60: the
 //               landmark must be seen within this angle of its mean viewing direction).
 //
 // A candidate is projected only when it lies in front of the camera, inside the image, within its
@@ -38,7 +39,7 @@ class LandmarkFuser : public CComponent<LandmarkFusionInput, C2FeatureLandmark> 
  public:
   struct Options {
     float radius_px = 3.0f;
-    int max_descriptor_distance = 50;
+    double max_descriptor_distance = 0.195;  // fraction of the descriptor's bits (round(0.195 * 256) = 50)
     double max_view_angle_deg = 60.0;
   };
   // Both throw ConfigError naming the key for an out-of-range value.
@@ -46,8 +47,9 @@ class LandmarkFuser : public CComponent<LandmarkFusionInput, C2FeatureLandmark> 
   explicit LandmarkFuser(Parameters& parameters);
 
   // Throws std::invalid_argument for missing inputs, a candidate without descriptor or descriptors that are
-  // not orb256.
+  // not binary rows of their kind.
   CorrespondenceSet<C2FeatureLandmark> match(const LandmarkFusionInput& input) override;
+  std::string descriptorRefusal(const DescriptorKind& kind) const override;
 
   const Options& options() const { return options_; }
   static void registerWith(ComponentRegistry& registry);

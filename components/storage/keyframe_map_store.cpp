@@ -5,7 +5,7 @@
 #include <unordered_map>
 #include <unordered_set>
 
-#include "components/features/orb_descriptor.hpp"
+#include "components/features/descriptor_matching.hpp"
 
 namespace modslam {
 
@@ -355,21 +355,24 @@ void refreshPoint(const MapBatch& batch, MapPoint& point, bool observations_chan
   }
 
   if (!observations_changed || point.observations.size() < 2) return;
-  // ORB-SLAM2's distinctive descriptor over the observers' 256-bit descriptors; others are left as they are.
+  // ORB-SLAM2's distinctive descriptor over the observers' binary descriptors, of any length. All come from
+  // one extractor; an observer with another kind (or malformed rows) cannot be compared and is left out.
   std::vector<const std::uint8_t*> rows;
   std::vector<cv::Mat> headers;
+  const DescriptorKind* kind = nullptr;
   for (const auto& observation : point.observations) {
     const auto& features = batch.keyframe(observation.sample)->sample.features;
-    if (!features || static_cast<int>(observation.feature) >= features->descriptors.rows) continue;
-    if (features->descriptors.type() != CV_8UC1 || features->descriptors.cols != kOrbDescriptorBytes)
+    if (!features || observation.feature >= features->size() || !binaryDescriptorProblem(*features).empty())
       continue;
+    if (!kind) kind = &features->descriptor_kind;
+    if (features->descriptor_kind != *kind) continue;
     headers.push_back(features->descriptors.row(static_cast<int>(observation.feature)));
     rows.push_back(headers.back().ptr<std::uint8_t>());
   }
   if (rows.size() < 2) return;
   // A row header of the FeatureSet's matrix, not a clone: the features are immutable and the header keeps
   // their buffer alive for as long as the landmark does.
-  landmark.descriptor = headers[distinctiveDescriptorIndex(rows)];
+  landmark.descriptor = headers[distinctiveDescriptorIndex(rows, kind->bytes())];
 }
 
 void updateCovisibility(MapBatch& batch, const std::unordered_set<SampleId>& lost_neighbours,

@@ -11,26 +11,18 @@
 
 #include <opencv2/calib3d.hpp>
 
-#include "components/features/orb_descriptor.hpp"
+#include "components/features/descriptor_matching.hpp"
 #include "core/composition/component_registry.hpp"
 
 namespace modslam {
 
 namespace {
 
-// 256-bit binary descriptors (orb256 and alike): the rows orbDistance compares.
-constexpr int kDescriptorBytes = kOrbDescriptorBytes;
-
 // RANSAC settings: 4 px is a generous bound at fine octaves and still separates random matches; the iteration
 // cap only binds at inlier ratios below ~30%, since OpenCV lowers it adaptively as inliers are found.
 constexpr float kPnpReprojectionErrorPx = 4.0f;
 constexpr double kPnpConfidence = 0.99;
 constexpr int kPnpMaxIterations = 1000;
-
-bool hasBinary256Descriptors(const FeatureSet& features) {
-  return features.descriptors.type() == CV_8UC1 && features.descriptors.cols == kDescriptorBytes &&
-         static_cast<std::size_t>(features.descriptors.rows) == features.size();
-}
 
 // How far one candidate got, for the failure reason when none succeeds.
 struct CandidateOutcome {
@@ -57,8 +49,8 @@ PnpRelocalizer::Options validated(const PnpRelocalizer::Options& o, const Config
   };
   if (o.max_candidates < 1) fail("max_candidates", "an integer >= 1");
   if (!(o.ratio > 0 && o.ratio <= 1)) fail("ratio", "a number in (0, 1]");
-  if (o.max_descriptor_distance < 0 || o.max_descriptor_distance > 8 * kDescriptorBytes)
-    fail("max_descriptor_distance", "an integer in [0, 256]");
+  if (!isDistanceFraction(o.max_descriptor_distance))
+    fail("max_descriptor_distance", kDistanceFractionExpectation);
   // EPnP inside RANSAC draws five points.
   if (o.min_pnp_inliers < 5) fail("min_pnp_inliers", "an integer >= 5");
   if (o.min_final_inliers < 3) fail("min_final_inliers", "an integer >= 3");
@@ -72,7 +64,7 @@ PnpRelocalizer::Options readOptions(Parameters& p) {
   PnpRelocalizer::Options o;
   o.max_candidates = p.get<int>("max_candidates", o.max_candidates);
   o.ratio = p.get<double>("ratio", o.ratio);
-  o.max_descriptor_distance = p.get<int>("max_descriptor_distance", o.max_descriptor_distance);
+  o.max_descriptor_distance = p.get<double>("max_descriptor_distance", o.max_descriptor_distance);
   o.min_pnp_inliers = p.get<int>("min_pnp_inliers", o.min_pnp_inliers);
   o.min_final_inliers = p.get<int>("min_final_inliers", o.min_final_inliers);
   o.pnp_inlier_ratio = p.get<double>("pnp_inlier_ratio", o.pnp_inlier_ratio);
@@ -106,11 +98,17 @@ void PnpRelocalizer::registerWith(ComponentRegistry& registry) {
       "relocalisation: Hamming matching to candidate keyframes, EPnP RANSAC, robust refinement");
 }
 
+std::string PnpRelocalizer::descriptorRefusal(const DescriptorKind& kind) const {
+  return binaryDescriptorRefusal("pnp_relocalizer", kind);
+}
+
 SamplePoseEstimate PnpRelocalizer::estimate(const RelocalizationInput& input) {
   if (!input.frame) return failure("no frame features given");
   const FeatureSet& frame = *input.frame;
-  if (!hasBinary256Descriptors(frame))
-    return failure("frame descriptors are not one 256-bit binary row (CV_8UC1, 32 columns) per feature");
+  if (const std::string problem = binaryDescriptorProblem(frame); !problem.empty())
+    return failure("frame " + problem);
+  const int descriptor_bytes = frame.descriptor_kind.bytes();
+  const int max_descriptor_distance = distanceInBits(options_.max_descriptor_distance, frame.descriptor_kind);
   if (input.candidates.empty()) return failure("no relocalisation candidates");
 
   const cv::Matx33d intrinsics(input.camera.fx(), 0, input.camera.cx(), 0, input.camera.fy(),
@@ -136,15 +134,15 @@ SamplePoseEstimate PnpRelocalizer::estimate(const RelocalizationInput& input) {
       if (!have_best || outcome.progress() > best.progress()) best = outcome;
       have_best = true;
     };
-    if (!candidate.features || !hasBinary256Descriptors(*candidate.features) ||
-        candidate.landmark_world.size() != candidate.features->size()) {
-      outcome.problem = "malformed candidate (needs 256-bit descriptors and one landmark entry per feature)";
+    if (!candidate.features || candidate.landmark_world.size() != candidate.features->size()) {
+      outcome.problem = "malformed candidate (needs features and one landmark entry per feature)";
       consider();
       continue;
     }
-    if (candidate.features->descriptor_kind != frame.descriptor_kind) {
-      outcome.problem = "descriptor kind '" + candidate.features->descriptor_kind.name +
-                        "' differs from the frame's '" + frame.descriptor_kind.name + "'";
+    if (const std::string problem =
+            descriptorPairProblem(frame, "the frame", *candidate.features, "the keyframe");
+        !problem.empty()) {
+      outcome.problem = problem;
       consider();
       continue;
     }
@@ -154,7 +152,7 @@ SamplePoseEstimate PnpRelocalizer::estimate(const RelocalizationInput& input) {
       if (candidate.landmark_world[k]) with_landmark.push_back(k);
     const std::vector<C1FeatureFeature> matches =
         matchNearestDescriptors(frame.descriptors, all_frame_features, candidate.features->descriptors,
-                                with_landmark, options_.max_descriptor_distance, options_.ratio);
+                                with_landmark, descriptor_bytes, max_descriptor_distance, options_.ratio);
     outcome.matches = matches.size();
     // Neither PnP nor the final test can pass with fewer matches than they need inliers.
     if (matches.size() < std::max(needed_pnp, needed_final)) {

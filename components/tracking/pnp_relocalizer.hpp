@@ -5,13 +5,15 @@
 //               the world position of the landmark behind each of their features, the ideal camera, bf.
 //   output:     SamplePoseEstimate: T_world_camera with covariance; `inlier_mask` is indexed by the frame's
 //               features (true: matched to a landmark of the accepted keyframe and consistent with the pose).
-//   parameters: max_candidates (5), ratio (0.75), max_descriptor_distance (50), pnp_inlier_ratio (0.02),
+//   parameters: max_candidates (5), ratio (0.75), max_descriptor_distance (0.195 of the descriptor's bits:
+//               50 of ORB's 256), pnp_inlier_ratio (0.02),
 //               final_inlier_ratio (0.03), min_pnp_inliers (15), min_final_inliers (20).
 //
-// Per candidate, until one succeeds: brute-force Hamming matching of the frame's 256-bit descriptors against
-// the candidate's landmark features (Lowe ratio test, absolute bound, one frame feature per landmark), EPnP
-// in RANSAC on the 3-D/2-D pairs, then the robust PoseOptimizer over all pairs from the RANSAC pose. The pose
-// is accepted when enough pairs survive the refinement.
+// Per candidate, until one succeeds: brute-force Hamming matching of the frame's binary descriptors (any
+// length; the candidate's must be of the same kind) against the candidate's landmark features (Lowe ratio
+// test, absolute bound, one frame feature per landmark), EPnP in RANSAC on the 3-D/2-D pairs, then the robust
+// PoseOptimizer over all pairs from the RANSAC pose. The pose is accepted when enough pairs survive the
+// refinement.
 //
 // "Enough" is a share of the frame's features (pnp_inlier_ratio after RANSAC, final_inlier_ratio after the
 // refinement), never below the absolute floors: the matches a wrong candidate produces by chance grow with
@@ -22,6 +24,7 @@
 
 #include <limits>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -57,9 +60,9 @@ class PnpRelocalizer : public XComponent<RelocalizationInput> {
  public:
   struct Options {
     int max_candidates = 5;
-    double ratio = 0.75;               // best distance must be below ratio * second best
-    int max_descriptor_distance = 50;  // bits of 256
-    double pnp_inlier_ratio = 0.02;    // of the frame's features
+    double ratio = 0.75;                     // best distance must be below ratio * second best
+    double max_descriptor_distance = 0.195;  // fraction of the descriptor's bits (round(0.195 * 256) = 50)
+    double pnp_inlier_ratio = 0.02;          // of the frame's features
     double final_inlier_ratio = 0.03;
     int min_pnp_inliers = 15;
     int min_final_inliers = 20;
@@ -70,6 +73,7 @@ class PnpRelocalizer : public XComponent<RelocalizationInput> {
   explicit PnpRelocalizer(const Options& options);
 
   SamplePoseEstimate estimate(const RelocalizationInput& input) override;
+  std::string descriptorRefusal(const DescriptorKind& kind) const override;
 
   const Options& options() const { return options_; }
 

@@ -4,8 +4,9 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
-#include "components/features/orb_descriptor.hpp"
+#include "components/features/descriptor_matching.hpp"
 
 namespace modslam {
 
@@ -31,16 +32,25 @@ int rotationBin(float from_deg, float to_deg) {
 
 ProjectionMatcher::ProjectionMatcher(Parameters& p)
     : ProjectionMatcher(Options{
-          p.get<int>(
-              "max_descriptor_distance", 100, [](const int& v) { return v > 0 && v <= 256; }, "in (0, 256]"),
+          p.get<double>("max_descriptor_distance", Options{}.max_descriptor_distance, isDistanceFraction,
+                        kDistanceFractionExpectation),
           p.get<float>(
               "ratio", 0.8f, [](const float& v) { return v > 0 && v <= 1; }, "in (0, 1]"),
           p.get<bool>("check_orientation", true),
           p.get<double>(
               "min_viewing_cos", 0.5, [](const double& v) { return v >= -1 && v <= 1; }, "in [-1, 1]")}) {}
 
+std::string ProjectionMatcher::descriptorRefusal(const DescriptorKind& kind) const {
+  return binaryDescriptorRefusal("projection_matcher", kind);
+}
+
 CorrespondenceSet<C2FeatureLandmark> ProjectionMatcher::match(const ProjectionMatchInput& in) {
   const FeatureSet& features = *in.features;
+  if (const std::string problem = binaryDescriptorProblem(features); !problem.empty())
+    throw std::invalid_argument("projection_matcher: frame " + problem);
+  const int descriptor_bytes = features.descriptor_kind.bytes();
+  const int max_descriptor_distance =
+      distanceInBits(options_.max_descriptor_distance, features.descriptor_kind);
   const ScalePyramid& pyramid = features.pyramid;
   const SE3 T_camera_world = in.T_world_camera.inverse();
   const Eigen::Vector3d centre = in.T_world_camera.translation();
@@ -79,7 +89,8 @@ CorrespondenceSet<C2FeatureLandmark> ProjectionMatcher::match(const ProjectionMa
       if (in.bf > 0 && f < features.right_u.size() && features.right_u[f] >= 0 &&
           std::abs(predicted_right_u - features.right_u[f]) > radius)
         continue;
-      const int d = orbDistance(c.descriptor, features.descriptors.ptr<std::uint8_t>(int(f)));
+      const int d =
+          hammingDistance(c.descriptor, features.descriptors.ptr<std::uint8_t>(int(f)), descriptor_bytes);
       if (d < best) {
         second = best;
         second_octave = best_octave;
@@ -91,7 +102,7 @@ CorrespondenceSet<C2FeatureLandmark> ProjectionMatcher::match(const ProjectionMa
         second_octave = features.keypoints[f].octave;
       }
     }
-    if (best > options_.max_descriptor_distance) continue;
+    if (best > max_descriptor_distance) continue;
     // The ratio test only means something between features of the same scale.
     if (best_octave == second_octave && best > options_.ratio * second) continue;
     if (best >= claims[best_feature].distance) continue;
@@ -143,7 +154,7 @@ CorrespondenceSet<C2FeatureLandmark> ProjectionMatcher::match(const ProjectionMa
 void ProjectionMatcher::registerWith(ComponentRegistry& registry) {
   registry.add<CComponent<ProjectionMatchInput, C2FeatureLandmark>, ProjectionMatcher>(
       "projection_matcher",
-      "C2: projects landmarks with a predicted pose and matches ORB descriptors nearby");
+      "C2: projects landmarks with a predicted pose and matches binary descriptors nearby");
 }
 
 }  // namespace modslam

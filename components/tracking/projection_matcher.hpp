@@ -4,12 +4,16 @@
 // predicted T_world_camera, candidate landmarks (position, descriptor, predicted scale: the octave it was
 // last seen at, or its distance range), features already taken, and the search radius in level-0 pixels.
 // Output: CorrespondenceSet<C2FeatureLandmark>, at most one landmark per feature.
-// Parameters: max_descriptor_distance (100 of 256 bits), ratio (0.8, best vs second best on the same
-// octave), check_orientation (true: keep the dominant rotation bins when previous angles are known),
-// min_viewing_cos (0.5: the landmark must be seen within 60 degrees of its mean viewing direction).
+// Descriptors: any binary kind (Hamming distance over the features' descriptor_kind.bytes()); a candidate's
+// descriptor is of the frame features' kind.
+// Parameters: max_descriptor_distance (0.39 of the descriptor's bits: ORB's 100 of 256), ratio (0.8, best vs
+// second best on the same octave), check_orientation (true: keep the dominant rotation bins when previous
+// angles are known), min_viewing_cos (0.5: the landmark must be seen within 60 degrees of its mean viewing
+// direction).
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "components/features/feature_grid.hpp"
@@ -23,10 +27,12 @@ namespace modslam {
 struct ProjectionCandidate {
   LandmarkId landmark;
   Eigen::Vector3d position_world = Eigen::Vector3d::Zero();
-  const std::uint8_t* descriptor = nullptr;  // 32 bytes, valid for the duration of the call
-  int previous_octave = -1;                  // octave in the frame it was last matched in, if any
-  float previous_angle_deg = -1;             // keypoint angle there, for the rotation-consistency check
-  double max_distance = 0;                   // scale-invariance range; 0 when unknown
+  // descriptor_kind.bytes() bytes of the kind of the features it is matched against (the map holds one
+  // kind: the extractor's); valid for the duration of the call.
+  const std::uint8_t* descriptor = nullptr;
+  int previous_octave = -1;       // octave in the frame it was last matched in, if any
+  float previous_angle_deg = -1;  // keypoint angle there, for the rotation-consistency check
+  double max_distance = 0;        // scale-invariance range; 0 when unknown
   double min_distance = 0;
   Eigen::Vector3d viewing_direction = Eigen::Vector3d::Zero();  // zero when unknown
 };
@@ -58,7 +64,7 @@ struct ProjectionMatchInput {
 class ProjectionMatcher : public CComponent<ProjectionMatchInput, C2FeatureLandmark> {
  public:
   struct Options {
-    int max_descriptor_distance = 100;
+    double max_descriptor_distance = 0.39;  // fraction of the descriptor's bits (round(0.39 * 256) = 100)
     float ratio = 0.8f;
     bool check_orientation = true;
     double min_viewing_cos = 0.5;
@@ -66,7 +72,11 @@ class ProjectionMatcher : public CComponent<ProjectionMatchInput, C2FeatureLandm
   explicit ProjectionMatcher(const Options& options) : options_(options) {}
   explicit ProjectionMatcher(Parameters& parameters);
 
+  // Throws std::invalid_argument for features whose descriptors are not binary rows of their kind.
   CorrespondenceSet<C2FeatureLandmark> match(const ProjectionMatchInput& input) override;
+  std::string descriptorRefusal(const DescriptorKind& kind) const override;
+
+  const Options& options() const { return options_; }
 
   static void registerWith(ComponentRegistry& registry);
 

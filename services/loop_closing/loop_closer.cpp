@@ -7,6 +7,7 @@
 #include <unordered_set>
 
 #include "components/tracking/projection_matcher.hpp"
+#include "core/composition/descriptor_contract.hpp"
 #include "core/logging/log.hpp"
 #include "core/timing/stopwatch.hpp"
 #include "services/mapping/adjustment_problem.hpp"
@@ -37,8 +38,8 @@ void keep(std::vector<Report>& reports, Report report) {
 }
 }  // namespace
 
-std::optional<LoopClosingSlots> LoopClosingSlots::fromComposition(Composition& c,
-                                                                  const ComponentRegistry& r) {
+std::optional<LoopClosingSlots> LoopClosingSlots::fromComposition(Composition& c, const ComponentRegistry& r,
+                                                                  const DescriptorKind& descriptors) {
   if (!c.hasSlot("loop_closing", "vocabulary")) return std::nullopt;
   LoopClosingSlots s;
   s.vocabulary = r.create<VisualVocabulary>(c.slot("loop_closing", "vocabulary"));
@@ -52,6 +53,12 @@ std::optional<LoopClosingSlots> LoopClosingSlots::fromComposition(Composition& c
   if (c.hasSlot("loop_closing", "global_bundle_adjuster"))
     s.global_bundle_adjuster =
         r.create<OEComponent<LocalBundleAdjustmentInput>>(c.slot("loop_closing", "global_bundle_adjuster"));
+  const auto consumer = [&](const char* slot, const Component* instance) {
+    return DescriptorConsumer{"loop_closing." + std::string(slot),
+                              instance ? c.slot("loop_closing", slot).component : std::string(), instance};
+  };
+  checkDescriptorContract(descriptors,
+                          {consumer("verifier", s.verifier.get()), consumer("fuser", s.fuser.get())});
   return s;
 }
 

@@ -41,8 +41,11 @@ struct LoopClosingSlots {
   // Optional: after each correction has landed, a bundle adjustment of the whole map (ORB-SLAM2's global BA).
   std::shared_ptr<OEComponent<LocalBundleAdjustmentInput>> global_bundle_adjuster;
 
+  // `descriptors` are those of the tracking group's extractor: the verifier or fuser refusing them throws
+  // ConfigError (the descriptor contract).
   static std::optional<LoopClosingSlots> fromComposition(Composition& composition,
-                                                         const ComponentRegistry& registry);
+                                                         const ComponentRegistry& registry,
+                                                         const DescriptorKind& descriptors);
 };
 
 struct LoopClosingSettings {

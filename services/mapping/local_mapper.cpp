@@ -4,6 +4,7 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include "core/composition/descriptor_contract.hpp"
 #include "core/logging/log.hpp"
 #include "core/timing/stopwatch.hpp"
 #include "services/mapping/adjustment_problem.hpp"
@@ -31,7 +32,8 @@ double medianLandmarkDepth(const Keyframe& keyframe, const KeyframeMap& map) {
 
 }  // namespace
 
-MappingSlots MappingSlots::fromComposition(Composition& c, const ComponentRegistry& r, bool insertion_only) {
+MappingSlots MappingSlots::fromComposition(Composition& c, const ComponentRegistry& r,
+                                           const DescriptorKind& descriptors, bool insertion_only) {
   MappingSlots s;
   auto store = r.create<DSComponent<MapChange, Versioned<KeyframeMap>>>(c.slot("mapping", "store"));
   s.store = std::dynamic_pointer_cast<KeyframeMapStore>(store);
@@ -47,6 +49,16 @@ MappingSlots MappingSlots::fromComposition(Composition& c, const ComponentRegist
   optional(s.keyframe_culler, "keyframe_culling");
   if (bool(s.epipolar_matcher) != bool(s.triangulator))
     throw ConfigError("mapping: triangulation_matcher and triangulator come together (one has no use alone)");
+  const auto consumer = [&](const char* slot, const Component* instance) {
+    return DescriptorConsumer{"mapping." + std::string(slot),
+                              instance ? c.slot("mapping", slot).component : std::string(), instance};
+  };
+  checkDescriptorContract(
+      descriptors, {consumer("store", s.store.get()), consumer("landmark_culling", s.landmark_culler.get()),
+                    consumer("triangulation_matcher", s.epipolar_matcher.get()),
+                    consumer("triangulator", s.triangulator.get()), consumer("fuser", s.fuser.get()),
+                    consumer("bundle_adjuster", s.bundle_adjuster.get()),
+                    consumer("keyframe_culling", s.keyframe_culler.get())});
   if (insertion_only) s = MappingSlots{s.store, {}, {}, {}, {}, {}, {}};
   return s;
 }

@@ -42,10 +42,11 @@ struct MappingSlots {
   std::shared_ptr<OEComponent<LocalBundleAdjustmentInput>> bundle_adjuster;         // bundle_adjuster
   std::shared_ptr<DMComponent<KeyframeCullingInput>> keyframe_culler;               // keyframe_culling
 
-  // `insertion_only` still reads (and so validates) every configured slot, then leaves all but the store
-  // empty: the same composition runs as its own baseline.
+  // `descriptors` are those of the tracking group's extractor: a slot whose component refuses them throws
+  // ConfigError (the descriptor contract). `insertion_only` still reads (and so validates) every configured
+  // slot, then leaves all but the store empty: the same composition runs as its own baseline.
   static MappingSlots fromComposition(Composition& composition, const ComponentRegistry& registry,
-                                      bool insertion_only = false);
+                                      const DescriptorKind& descriptors, bool insertion_only = false);
 };
 
 // From the composition's `mapping.settings`.

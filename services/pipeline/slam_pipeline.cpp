@@ -7,6 +7,7 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include "core/composition/descriptor_contract.hpp"
 #include "core/logging/log.hpp"
 
 namespace modslam {
@@ -30,10 +31,19 @@ void lowerThisThreadsPriority(const std::string& priority, const char* thread) {
 }
 constexpr std::size_t kLoopQueueCapacity = 256;
 
+// The descriptors of the tracking group's extractor, for the mapping and loop-closing groups' descriptor
+// contract (from a throwaway instance: the tracking group builds its own later).
+DescriptorKind extractorDescriptors(Composition& composition, const ComponentRegistry& registry) {
+  const SlotConfig slot = composition.slot("tracking", "extractor");
+  return producedDescriptors(slot.path, slot.component,
+                             *registry.create<FComponent<ImageFeatureInput>>(slot));
+}
+
 // Read (and so checked) even when the overrides leave loop closing out.
 std::optional<LoopClosingSlots> loopClosingSlots(Composition& composition, const ComponentRegistry& registry,
                                                  const PipelineOverrides& overrides) {
-  auto slots = LoopClosingSlots::fromComposition(composition, registry);
+  auto slots =
+      LoopClosingSlots::fromComposition(composition, registry, extractorDescriptors(composition, registry));
   if (overrides.without_loop_closing) slots.reset();
   return slots;
 }
@@ -73,9 +83,11 @@ SlamPipeline::Configuration SlamPipeline::configure(Composition& composition,
 
 SlamPipeline::SlamPipeline(Composition& composition, const ComponentRegistry& registry,
                            const CameraCalibration& calibration, const PipelineOverrides& overrides)
-    : SlamPipeline(composition, registry, calibration, configure(composition, overrides),
-                   MappingSlots::fromComposition(composition, registry, overrides.insertion_only_mapping),
-                   loopClosingSlots(composition, registry, overrides)) {}
+    : SlamPipeline(
+          composition, registry, calibration, configure(composition, overrides),
+          MappingSlots::fromComposition(composition, registry, extractorDescriptors(composition, registry),
+                                        overrides.insertion_only_mapping),
+          loopClosingSlots(composition, registry, overrides)) {}
 
 SlamPipeline::SlamPipeline(Composition& composition, const ComponentRegistry& registry,
                            const CameraCalibration& calibration, const Configuration& c,

@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "components/place_recognition/place_scoring.hpp"
+#include "core/composition/descriptor_contract.hpp"
 #include "core/logging/log.hpp"
 #include "core/timing/stopwatch.hpp"
 
@@ -56,6 +57,19 @@ TrackingSlots TrackingSlots::fromComposition(Composition& c, const ComponentRegi
   s.relocalizer = r.create<XComponent<RelocalizationInput>>(c.slot("tracking", "relocalizer"));
   s.landmarks = r.create<XComponent<DepthLandmarkInput, LandmarkEstimates>>(c.slot("tracking", "landmarks"));
   s.keyframes = r.create<DMComponent<KeyframeDecisionInput>>(c.slot("tracking", "keyframes"));
+
+  // The descriptor contract, before any frame: every slot is asked, those that compare no descriptors
+  // accept any kind.
+  const auto consumer = [&](const char* slot, const Component* instance) {
+    return DescriptorConsumer{"tracking." + std::string(slot),
+                              instance ? c.slot("tracking", slot).component : std::string(), instance};
+  };
+  checkDescriptorContract(
+      producedDescriptors("tracking.extractor", c.slot("tracking", "extractor").component, *s.extractor),
+      {consumer("stereo_depth", s.stereo_depth.get()), consumer("rgbd_depth", s.rgbd_depth.get()),
+       consumer("motion", s.motion.get()), consumer("matcher", s.matcher.get()),
+       consumer("pose", s.pose.get()), consumer("relocalizer", s.relocalizer.get()),
+       consumer("landmarks", s.landmarks.get()), consumer("keyframes", s.keyframes.get())});
   return s;
 }
 

@@ -47,6 +47,7 @@ struct TrackingSlots {
   std::shared_ptr<XComponent<DepthLandmarkInput, LandmarkEstimates>> landmarks;
   std::shared_ptr<DMComponent<KeyframeDecisionInput>> keyframes;
 
+  // Throws ConfigError when a slot's component refuses the extractor's descriptors (the descriptor contract).
   static TrackingSlots fromComposition(Composition& composition, const ComponentRegistry& registry,
                                        const CameraCalibration& calibration);
 };

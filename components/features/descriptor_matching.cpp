@@ -1,4 +1,4 @@
-#include "components/features/orb_descriptor.hpp"
+#include "components/features/descriptor_matching.hpp"
 
 #include <algorithm>
 #include <limits>
@@ -7,7 +7,30 @@
 
 namespace modslam {
 
-std::size_t distinctiveDescriptorIndex(std::span<const std::uint8_t* const> descriptors) {
+std::string binaryDescriptorProblem(const FeatureSet& features) {
+  const DescriptorKind& kind = features.descriptor_kind;
+  if (!kind.binary()) return "descriptors are " + describe(kind) + ", not binary";
+  const cv::Mat& d = features.descriptors;
+  if (static_cast<std::size_t>(d.rows) != features.size() ||
+      (d.rows > 0 && (d.type() != CV_8UC1 || d.cols != kind.bytes())))
+    return "descriptors of kind " + describe(kind) + " need one CV_8UC1 row of " +
+           std::to_string(kind.bytes()) + " bytes per keypoint, got " + std::to_string(d.rows) + " rows of " +
+           std::to_string(d.cols) + " columns (type " + std::to_string(d.type()) + ") for " +
+           std::to_string(features.size()) + " keypoints";
+  return {};
+}
+
+std::string descriptorPairProblem(const FeatureSet& a, const std::string& a_name, const FeatureSet& b,
+                                  const std::string& b_name) {
+  if (std::string problem = binaryDescriptorProblem(a); !problem.empty()) return a_name + ": " + problem;
+  if (std::string problem = binaryDescriptorProblem(b); !problem.empty()) return b_name + ": " + problem;
+  if (a.descriptor_kind != b.descriptor_kind)
+    return a_name + " has " + describe(a.descriptor_kind) + " descriptors but " + b_name + " has " +
+           describe(b.descriptor_kind);
+  return {};
+}
+
+std::size_t distinctiveDescriptorIndex(std::span<const std::uint8_t* const> descriptors, int bytes) {
   const std::size_t n = descriptors.size();
   if (n == 0) throw std::invalid_argument("distinctiveDescriptorIndex: empty descriptor set");
   if (n <= 2) return 0;  // with one or two descriptors every choice has the same median distance
@@ -15,7 +38,7 @@ std::size_t distinctiveDescriptorIndex(std::span<const std::uint8_t* const> desc
   std::vector<int> distances(n * n, 0);
   for (std::size_t i = 0; i < n; ++i)
     for (std::size_t j = i + 1; j < n; ++j)
-      distances[i * n + j] = distances[j * n + i] = orbDistance(descriptors[i], descriptors[j]);
+      distances[i * n + j] = distances[j * n + i] = hammingDistance(descriptors[i], descriptors[j], bytes);
 
   std::size_t best = 0;
   int best_median = std::numeric_limits<int>::max();
@@ -38,7 +61,7 @@ std::vector<C1FeatureFeature> matchNearestDescriptors(const cv::Mat& query,
                                                       const std::vector<FeatureIndex>& query_features,
                                                       const cv::Mat& train,
                                                       const std::vector<FeatureIndex>& train_features,
-                                                      int max_distance, double ratio) {
+                                                      int bytes, int max_distance, double ratio) {
   constexpr int kUnclaimed = -1;
   constexpr int kNoDistance = std::numeric_limits<int>::max();
   std::vector<int> claim(static_cast<std::size_t>(train.rows), kUnclaimed);
@@ -48,7 +71,7 @@ std::vector<C1FeatureFeature> matchNearestDescriptors(const cv::Mat& query,
     int best = kNoDistance, second = kNoDistance;
     FeatureIndex best_feature = 0;
     for (const FeatureIndex g : train_features) {
-      const int d = orbDistance(descriptor, train.ptr<std::uint8_t>(static_cast<int>(g)));
+      const int d = hammingDistance(descriptor, train.ptr<std::uint8_t>(static_cast<int>(g)), bytes);
       if (d < best) {
         second = best;
         best = d;
