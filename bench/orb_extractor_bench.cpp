@@ -97,7 +97,7 @@ void BM_OrbDistance(benchmark::State& state) {
     long total = 0;
     for (int i = 0; i < a.rows; ++i)
       for (int j = 0; j < b.rows; ++j)
-        total += orbDistance(a, i, b, j);
+        total += hammingDistance(a.ptr<std::uint8_t>(i), b.ptr<std::uint8_t>(j), kOrbDescriptorBytes);
     benchmark::DoNotOptimize(total);
   }
   state.SetItemsProcessed(state.iterations() * a.rows * b.rows);

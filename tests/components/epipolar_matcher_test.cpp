@@ -15,6 +15,7 @@
 #include "components/component_catalogue.hpp"
 #include "components/features/orb_descriptor.hpp"
 #include "core/composition/component_registry.hpp"
+#include "tests/support/wide_descriptors.hpp"
 
 namespace modslam {
 namespace {
@@ -163,8 +164,10 @@ TEST(EpipolarMatcher, FindsMostTruePairsWithFewWrongOnesOneToOne) {
     EXPECT_TRUE(std::is_sorted(matches.begin(), matches.end(),
                                [](const auto& a, const auto& b) { return a.query < b.query; }));
     for (const C1FeatureFeature& m : matches)
-      EXPECT_EQ(m.descriptor_distance, orbDistance(scene.features1.descriptors, int(m.query),
-                                                   scene.features2.descriptors, int(m.train)));
+      EXPECT_EQ(
+          m.descriptor_distance,
+          hammingDistance(scene.features1.descriptors.ptr<std::uint8_t>(int(m.query)),
+                          scene.features2.descriptors.ptr<std::uint8_t>(int(m.train)), kOrbDescriptorBytes));
   }
 }
 
@@ -354,15 +357,71 @@ TEST(EpipolarMatcher, NoBaselineNoMatches) {
   EXPECT_TRUE(matcher.match(in).empty());
 }
 
-TEST(EpipolarMatcher, RefusesForeignDescriptors) {
-  Scene scene(11, Scene::defaultMotion(), 10, 0);
-  scene.features2.descriptor_kind = DescriptorKind{"sift128", 128, DescriptorMetric::kHamming};
+TEST(EpipolarMatcher, RefusesKeyframesOfDifferentKindsAndMalformedDescriptors) {
   EpipolarMatcher matcher(EpipolarMatcher::Options{});
-  EXPECT_THROW(matcher.match(scene.input()), std::invalid_argument);
+  {
+    Scene scene(11, Scene::defaultMotion(), 10, 0);
+    testing::widenDescriptors(scene.features2, testing::kBinary512);
+    EXPECT_THROW(matcher.match(scene.input()), std::invalid_argument);
+  }
+  {
+    Scene scene(11, Scene::defaultMotion(), 10, 0);
+    // Both say 64 bytes and hold 32.
+    scene.features1.descriptor_kind.bits = scene.features2.descriptor_kind.bits = 512;
+    EXPECT_THROW(matcher.match(scene.input()), std::invalid_argument);
+  }
+  {
+    Scene scene(11, Scene::defaultMotion(), 10, 0);
+    const DescriptorKind none{"none", 0, DescriptorMetric::kHamming};  // not a binary kind
+    scene.features1.descriptor_kind = scene.features2.descriptor_kind = none;
+    EXPECT_THROW(matcher.match(scene.input()), std::invalid_argument);
+    EXPECT_FALSE(matcher.descriptorRefusal(none).empty());
+  }
+  EXPECT_EQ(matcher.descriptorRefusal(kOrbDescriptorKind), "");
+  EXPECT_EQ(matcher.descriptorRefusal(testing::kBinary486), "");
+}
+
+TEST(EpipolarMatcher, DefaultThresholdIsOrbSlamsFiftyBitsOfOrb) {
+  EXPECT_EQ(distanceInBits(EpipolarMatcher::Options{}.max_descriptor_distance, kOrbDescriptorKind), 50);
+}
+
+// 512-bit rows repeating the 256-bit ones double every distance: the same matches, at twice the distance.
+// 486-bit rows change the distances unevenly, and the matcher must still find the pairs.
+TEST(EpipolarMatcher, MatchesAnyBinaryDescriptorLength) {
+  Scene scene(5);
+  EpipolarMatcher matcher(EpipolarMatcher::Options{});
+  const auto orb = matcher.match(scene.input());
+  ASSERT_GT(orb.size(), 0.8 * scene.truth.size());
+  {
+    Scene wide(5);
+    testing::widenDescriptors(wide.features1, testing::kBinary512);
+    testing::widenDescriptors(wide.features2, testing::kBinary512);
+    const auto matches = matcher.match(wide.input());
+    ASSERT_EQ(matches.size(), orb.size());
+    for (std::size_t k = 0; k < matches.size(); ++k) {
+      EXPECT_EQ(matches.items[k].query, orb.items[k].query);
+      EXPECT_EQ(matches.items[k].train, orb.items[k].train);
+      EXPECT_EQ(matches.items[k].descriptor_distance, 2 * orb.items[k].descriptor_distance);
+    }
+  }
+  {
+    Scene wide(5);
+    testing::widenDescriptors(wide.features1, testing::kBinary486);
+    testing::widenDescriptors(wide.features2, testing::kBinary486);
+    const auto matches = matcher.match(wide.input());
+    const Tally t = tally(wide, matches);
+    EXPECT_TRUE(t.one_to_one);
+    EXPECT_GT(t.correct, 0.8 * wide.truth.size());
+    EXPECT_LT(t.wrong, 0.02 * matches.size());
+    for (const C1FeatureFeature& m : matches)
+      EXPECT_EQ(m.descriptor_distance,
+                hammingDistance(wide.features1.descriptors.ptr<std::uint8_t>(int(m.query)),
+                                wide.features2.descriptors.ptr<std::uint8_t>(int(m.train)), 61));
+  }
 }
 
 TEST(EpipolarMatcher, ParametersAreReadAndBadValuesRejectedNamingTheKey) {
-  for (const char* yaml : {"{max_descriptor_distance: 0}", "{max_descriptor_distance: 257}", "{ratio: 0}",
+  for (const char* yaml : {"{max_descriptor_distance: 0}", "{max_descriptor_distance: 1.01}", "{ratio: 0}",
                            "{ratio: 1.5}", "{chi2_epipolar: 0}", "{min_depth: 0}", "{max_depth: 0.05}"}) {
     Parameters parameters(YAML::Load(yaml), "mapping.epipolar");
     const std::string key = YAML::Load(yaml).begin()->first.as<std::string>();
@@ -374,6 +433,14 @@ TEST(EpipolarMatcher, ParametersAreReadAndBadValuesRejectedNamingTheKey) {
     }
   }
   EXPECT_THROW(EpipolarMatcher(EpipolarMatcher::Options{.ratio = 2}), ConfigError);
+  // A bit count from before the thresholds became fractions fails loudly, saying so.
+  Parameters old_bits(YAML::Load("{max_descriptor_distance: 50}"), "mapping.epipolar");
+  try {
+    EpipolarMatcher matcher(old_bits);
+    ADD_FAILURE() << "50 bits were accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("fraction"), std::string::npos) << e.what();
+  }
 }
 
 TEST(EpipolarMatcher, IsBuiltFromACompositionByName) {
@@ -383,12 +450,12 @@ TEST(EpipolarMatcher, IsBuiltFromACompositionByName) {
 
   auto composition = Composition::parse(R"(
 mapping:
-  epipolar: {component: epipolar_matcher, params: {max_descriptor_distance: 40, check_orientation: false}}
+  epipolar: {component: epipolar_matcher, params: {max_descriptor_distance: 0.15, check_orientation: false}}
 )");
   auto component = builtinComponents().create<Interface>(composition.slot("mapping", "epipolar"));
   auto* matcher = dynamic_cast<EpipolarMatcher*>(component.get());
   ASSERT_NE(matcher, nullptr);
-  EXPECT_EQ(matcher->options().max_descriptor_distance, 40);
+  EXPECT_EQ(matcher->options().max_descriptor_distance, 0.15);
   EXPECT_FALSE(matcher->options().check_orientation);
 
   auto misspelt =

@@ -1,4 +1,3 @@
-#include "components/features/orb_descriptor.hpp"
 #include "components/storage/keyframe_map_store.hpp"
 
 #include <algorithm>
@@ -13,6 +12,9 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+
+#include "components/features/orb_descriptor.hpp"
+#include "tests/support/wide_descriptors.hpp"
 
 namespace modslam {
 namespace {
@@ -746,26 +748,28 @@ TEST(KeyframeMapStore, TheRootKeyframeIsNotRemovable) {
 
 // Five keyframes; feature 0 of keyframe i has descriptor kDescriptorFlips[i] (bits flipped from one base),
 // and every keypoint is detected at octave i of an 8-level 1.2 pyramid. KF0 creates L0 (feature 0) and
-// L1..L20, which KF1..KF4 observe.
+// L1..L20, which KF1..KF4 observe. Descriptors longer than ORB's have the flips at the end of their bits,
+// so that they count only if the whole row is compared.
 constexpr int kDescriptorFlips[5][2] = {{14, 126}, {0, 0}, {0, 2}, {2, 6}, {6, 14}};  // [first, last) bits
 
-std::shared_ptr<FeatureSet> describedFeatures(int keyframe) {
+std::shared_ptr<FeatureSet> describedFeatures(int keyframe, const DescriptorKind& kind) {
   auto features = std::make_shared<FeatureSet>();
-  features->descriptor_kind = kOrbDescriptorKind;
+  features->descriptor_kind = kind;
   features->pyramid = ScalePyramid::make(8, 1.2f);
   features->keypoints.resize(kFeatures);
   for (auto& k : features->keypoints)
     k.octave = keyframe;
-  features->descriptors = cv::Mat(kFeatures, 32, CV_8UC1, cv::Scalar(0x5a));
-  for (int bit = kDescriptorFlips[keyframe][0]; bit < kDescriptorFlips[keyframe][1]; ++bit)
+  features->descriptors = testing::widenedRows(cv::Mat(kFeatures, 32, CV_8UC1, cv::Scalar(0x5a)), kind);
+  const int offset = kind.bits - 8 * kOrbDescriptorBytes;
+  for (int bit = offset + kDescriptorFlips[keyframe][0]; bit < offset + kDescriptorFlips[keyframe][1]; ++bit)
     features->descriptors.at<std::uint8_t>(0, bit / 8) ^= std::uint8_t(1u << (bit % 8));
   return features;
 }
 
-void applyDescribed(KeyframeMapStore& store) {
+void applyDescribed(KeyframeMapStore& store, const DescriptorKind& kind = kOrbDescriptorKind) {
   for (int k = 0; k < 5; ++k) {
     KeyframeInsertion in = insertion(k);
-    in.sample.features = describedFeatures(k);
+    in.sample.features = describedFeatures(k, kind);
     if (k == 0) {
       for (int l = 0; l <= 20; ++l)
         create(in, l, l);
@@ -834,6 +838,27 @@ TEST(KeyframeMapStore, TheRepresentativeDescriptorIsTheMedianOne) {
   expectConsistent(without);
   ASSERT_EQ(expectedDistinctive({rows[0], rows[2], rows[3], rows[4]}), 1);
   EXPECT_EQ(without.point(LandmarkId(0))->landmark.descriptor.data, rowOf(without, 2).data);
+}
+
+TEST(KeyframeMapStore, TheRepresentativeDescriptorOfAnyBinaryKindIsTheMedianOne) {
+  for (const DescriptorKind& kind : {testing::kBinary512, testing::kBinary486}) {
+    SCOPED_TRACE(kind.name);
+    KeyframeMapStore store(KeyframeMapStore::Options{});
+    applyDescribed(store, kind);
+    MapChange observe_all;
+    for (int k = 1; k < 5; ++k)
+      observe_all.added_observations.push_back({LandmarkId(0), SampleId(k), 0});
+    store.apply(observe_all);
+    const auto version = store.snapshot();
+    const KeyframeMap& all = version->value;
+    std::vector<cv::Mat> rows;
+    for (int k = 0; k < 5; ++k)
+      rows.push_back(all.keyframe(SampleId(k))->sample.features->descriptors.row(0));
+    ASSERT_EQ(expectedDistinctive(rows), 1);
+    const cv::Mat& chosen = all.point(LandmarkId(0))->landmark.descriptor;
+    EXPECT_EQ(chosen.data, rows[1].data);  // refreshed: KF0's descriptor was the landmark's before
+    EXPECT_EQ(chosen.cols, kind.bytes());
+  }
 }
 
 TEST(KeyframeMapStore, DistancesAndViewingDirectionFollowEdits) {
@@ -951,7 +976,7 @@ TEST(KeyframeMapStore, RandomBatchesMatchBruteForce) {
     };
     const auto newKeyframe = [&](const std::vector<LandmarkId>& points) {
       KeyframeInsertion in = insertion(next_keyframe);
-      auto features = describedFeatures(next_keyframe % 5);
+      auto features = describedFeatures(next_keyframe % 5, kOrbDescriptorKind);
       cv::randu(features->descriptors, 0, 256);
       for (auto& k : features->keypoints)
         k.octave = uniform(8);

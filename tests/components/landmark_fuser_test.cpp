@@ -10,6 +10,7 @@
 #include <random>
 #include <set>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -17,6 +18,7 @@
 #include "components/component_catalogue.hpp"
 #include "components/features/orb_descriptor.hpp"
 #include "core/composition/component_registry.hpp"
+#include "tests/support/wide_descriptors.hpp"
 
 namespace modslam {
 namespace {
@@ -117,6 +119,18 @@ LandmarkFuser defaultFuser() {
   return LandmarkFuser(LandmarkFuser::Options{});
 }
 
+// Re-describes the scene's features and candidates as `kind` (testing::widenedRows); the candidates'
+// descriptors then point into `storage`.
+void widen(Scene& scene, const DescriptorKind& kind, cv::Mat& storage) {
+  cv::Mat rows(static_cast<int>(scene.candidates.size()), kOrbDescriptorBytes, CV_8UC1);
+  for (std::size_t i = 0; i < scene.candidates.size(); ++i)
+    std::copy_n(scene.candidates[i].descriptor, kOrbDescriptorBytes, rows.ptr<std::uint8_t>(int(i)));
+  storage = testing::widenedRows(rows, kind);
+  for (std::size_t i = 0; i < scene.candidates.size(); ++i)
+    scene.candidates[i].descriptor = storage.ptr<std::uint8_t>(int(i));
+  testing::widenDescriptors(scene.features, kind);
+}
+
 // Whether the fuser matches landmark 7 to feature `feature` (and nothing else).
 bool matchesSingle(LandmarkFuser& fuser, const Scene& scene, FeatureIndex feature = 0) {
   const auto out = fuser.match(scene.input());
@@ -179,6 +193,62 @@ TEST(LandmarkFuser, AcceptsDescriptorsUpToTheThresholdOnly) {
       EXPECT_EQ(out.items[0].descriptor_distance, static_cast<float>(bits));
     } else {
       EXPECT_TRUE(out.empty()) << bits;
+    }
+  }
+}
+
+TEST(LandmarkFuser, DefaultThresholdIsOrbSlamsFiftyBitsOfOrb) {
+  EXPECT_EQ(distanceInBits(LandmarkFuser::Options{}.max_descriptor_distance, kOrbDescriptorKind), 50);
+}
+
+// The threshold is a fraction of the bits: 0.195 of 512 is 100 bits, of 486 95. The first b bits flipped in
+// the 256-bit rows are 2b bits in both widened kinds (the flips sit in bytes that repeat once).
+TEST(LandmarkFuser, ScalesTheThresholdWithTheDescriptorLength) {
+  for (const auto& [kind, accepted, refused] :
+       {std::tuple{testing::kBinary512, 50, 51}, std::tuple{testing::kBinary486, 47, 48}}) {
+    for (const int bits : {accepted, refused}) {
+      Scene scene;
+      const Descriptor d = scene.randomDescriptor();
+      scene.single(d);
+      scene.addFeature(Eigen::Vector2d(300, 200), 0, Scene::flipped(d, bits));
+      cv::Mat storage;
+      widen(scene, kind, storage);
+      LandmarkFuser fuser = defaultFuser();
+      const auto out = fuser.match(scene.input());
+      if (bits == accepted) {
+        ASSERT_EQ(out.size(), 1u) << kind.name << " " << bits;
+        EXPECT_EQ(out.items[0].descriptor_distance, static_cast<float>(2 * bits));
+      } else {
+        EXPECT_TRUE(out.empty()) << kind.name << " " << bits;
+      }
+    }
+  }
+}
+
+TEST(LandmarkFuser, MatchesLandmarksWithAnyBinaryDescriptorLength) {
+  for (const DescriptorKind& kind : {testing::kBinary512, testing::kBinary486}) {
+    Scene scene(3);
+    std::map<std::uint64_t, FeatureIndex> truth;
+    for (int k = 0; k < 100; ++k)
+      scene.addFeature(Eigen::Vector2d(scene.uniform(0, 639), scene.uniform(0, 479)), scene.uniformInt(0, 7),
+                       scene.randomDescriptor());
+    for (std::uint64_t l = 0; l < 200; ++l) {
+      const Eigen::Vector2d pixel(scene.uniform(10, 630), scene.uniform(10, 470));
+      const int octave = scene.uniformInt(0, 6);
+      const Descriptor d = scene.randomDescriptor();
+      scene.addCandidate(l, scene.worldAt(pixel, scene.uniform(1.0, 8.0)), d, octave);
+      const Eigen::Vector2d noise(scene.uniform(-0.5, 0.5), scene.uniform(-0.5, 0.5));
+      truth[l] = scene.addFeature(pixel + noise, std::max(0, octave - scene.uniformInt(0, 1)),
+                                  Scene::flipped(d, scene.uniformInt(0, 40)));
+    }
+    cv::Mat storage;
+    widen(scene, kind, storage);
+    LandmarkFuser fuser = defaultFuser();
+    const auto out = fuser.match(scene.input());
+    ASSERT_EQ(out.size(), truth.size()) << kind.name;
+    for (const C2FeatureLandmark& m : out) {
+      EXPECT_EQ(truth.at(m.landmark.value), m.feature) << kind.name;
+      EXPECT_LE(m.descriptor_distance, 80.0f) << kind.name;
     }
   }
 }
@@ -355,12 +425,17 @@ TEST(LandmarkFuser, RefusesMissingInputsAndForeignDescriptors) {
   scene.candidates[0].descriptor = nullptr;
   EXPECT_THROW(fuser.match(scene.input()), std::invalid_argument);
   scene.candidates[0].descriptor = scene.features.descriptors.ptr<std::uint8_t>(0);
-  scene.features.descriptor_kind = DescriptorKind{"sift128", 128, DescriptorMetric::kHamming};
+  // A kind that is not binary, and rows shorter than the kind says.
+  scene.features.descriptor_kind = DescriptorKind{"none", 0, DescriptorMetric::kHamming};
   EXPECT_THROW(fuser.match(scene.input()), std::invalid_argument);
+  EXPECT_FALSE(fuser.descriptorRefusal(scene.features.descriptor_kind).empty());
+  scene.features.descriptor_kind = testing::kBinary512;
+  EXPECT_THROW(fuser.match(scene.input()), std::invalid_argument);
+  EXPECT_EQ(fuser.descriptorRefusal(testing::kBinary512), "");
 }
 
 TEST(LandmarkFuser, ParametersAreReadAndBadValuesRejectedNamingTheKey) {
-  for (const char* yaml : {"{radius_px: 0}", "{max_descriptor_distance: 0}", "{max_descriptor_distance: 257}",
+  for (const char* yaml : {"{radius_px: 0}", "{max_descriptor_distance: 0}", "{max_descriptor_distance: 50}",
                            "{max_view_angle_deg: 0}", "{max_view_angle_deg: 181}"}) {
     Parameters parameters(YAML::Load(yaml), "mapping.fuser");
     const std::string key = YAML::Load(yaml).begin()->first.as<std::string>();
@@ -383,13 +458,13 @@ TEST(LandmarkFuser, IsBuiltFromACompositionByName) {
 mapping:
   fuser:
     component: projection_fuser
-    params: {radius_px: 4, max_descriptor_distance: 40, max_view_angle_deg: 45}
+    params: {radius_px: 4, max_descriptor_distance: 0.15, max_view_angle_deg: 45}
 )");
   auto component = builtinComponents().create<Interface>(composition.slot("mapping", "fuser"));
   auto* fuser = dynamic_cast<LandmarkFuser*>(component.get());
   ASSERT_NE(fuser, nullptr);
   EXPECT_EQ(fuser->options().radius_px, 4.0f);
-  EXPECT_EQ(fuser->options().max_descriptor_distance, 40);
+  EXPECT_EQ(fuser->options().max_descriptor_distance, 0.15);
   EXPECT_EQ(fuser->options().max_view_angle_deg, 45.0);
 
   auto misspelt =

@@ -22,6 +22,7 @@
 #include "components/storage/keyframe_map_store.hpp"
 #include "core/composition/component_registry.hpp"
 #include "core/composition/composition.hpp"
+#include "tests/support/wide_descriptors.hpp"
 
 namespace modslam {
 namespace {
@@ -58,15 +59,16 @@ std::vector<Eigen::Vector3d> pointsSeenByBoth(const SE3& a, const SE3& b, std::m
 
 // A keyframe seeing `world` from its true pose, with keypoint noise of 0.15 px at its octave and 1 mm depth
 // noise; it creates landmarks first_landmark + j from its features through its (possibly drifted) map pose,
-// as tracking's depth landmarks are made.
+// as tracking's depth landmarks are made. Its 256-bit `descriptors` are re-described as `kind`.
 KeyframeInsertion keyframeSeeing(SampleId id, const SE3& truth, const SE3& map_pose,
                                  const std::vector<Eigen::Vector3d>& world, const cv::Mat& descriptors,
-                                 std::uint64_t first_landmark, std::mt19937& rng) {
+                                 std::uint64_t first_landmark, std::mt19937& rng,
+                                 const DescriptorKind& kind = kOrbDescriptorKind) {
   std::normal_distribution<double> noise(0.0, 1.0);
   auto features = std::make_shared<FeatureSet>();
-  features->descriptor_kind = kOrbDescriptorKind;
+  features->descriptor_kind = kind;
   features->pyramid = ScalePyramid::make(8, 1.2f);
-  features->descriptors = descriptors.clone();
+  features->descriptors = testing::widenedRows(descriptors, kind);
   KeyframeInsertion in;
   for (std::size_t j = 0; j < world.size(); ++j) {
     const Eigen::Vector3d p = truth.inverse() * world[j];
@@ -98,12 +100,14 @@ KeyframeInsertion keyframeSeeing(SampleId id, const SE3& truth, const SE3& map_p
 // Candidate keyframe 0 at the origin; current keyframe 1 seeing the same points from 30 cm away and turned
 // 8 degrees, whose map pose has drifted by 25 cm and 4 degrees; keyframe 2 sees unrelated points with other
 // descriptors; keyframe 3 has keyframe 0's descriptors on scrambled structure. A fraction of the current
-// keyframe's descriptors are shuffled among themselves (wrong matches).
+// keyframe's descriptors are shuffled among themselves (wrong matches). Every keyframe's descriptors are of
+// `kind`, keyframe 2's of `unrelated_kind`.
 struct VerifierScene {
   static constexpr SampleId kCandidate{0}, kCurrent{1}, kUnrelated{2}, kScrambled{3};
   static constexpr std::uint64_t kCurrentLandmarks = 1000;
 
-  explicit VerifierScene(double shuffled_fraction) {
+  explicit VerifierScene(double shuffled_fraction, const DescriptorKind& kind = kOrbDescriptorKind,
+                         const DescriptorKind& unrelated_kind = kOrbDescriptorKind) {
     std::mt19937 rng(7);
     const SE3 candidate = SE3::identity();
     truth_current = SE3(so3Exp(Eigen::Vector3d(0.02, 0.14, -0.03)), Eigen::Vector3d(0.3, -0.05, 0.1));
@@ -125,14 +129,15 @@ struct VerifierScene {
     const SE3 elsewhere(so3Exp(Eigen::Vector3d(0, -0.3, 0)), Eigen::Vector3d(-1.0, 0, 0.5));
 
     MapChange change;
-    change.insertions.push_back(keyframeSeeing(kCandidate, candidate, candidate, world, descriptors, 0, rng));
+    change.insertions.push_back(
+        keyframeSeeing(kCandidate, candidate, candidate, world, descriptors, 0, rng, kind));
     change.insertions.push_back(keyframeSeeing(kCurrent, truth_current, drifted_current, world,
-                                               current_descriptors, kCurrentLandmarks, rng));
+                                               current_descriptors, kCurrentLandmarks, rng, kind));
     change.insertions.push_back(keyframeSeeing(kUnrelated, elsewhere, elsewhere,
                                                pointsSeenByBoth(elsewhere, elsewhere, rng),
-                                               randomDescriptors(kPoints, rng), 2000, rng));
+                                               randomDescriptors(kPoints, rng), 2000, rng, unrelated_kind));
     change.insertions.push_back(
-        keyframeSeeing(kScrambled, candidate, candidate, scrambled, descriptors, 3000, rng));
+        keyframeSeeing(kScrambled, candidate, candidate, scrambled, descriptors, 3000, rng, kind));
     store.apply(change);
     map = store.snapshot();
   }
@@ -198,6 +203,37 @@ TEST(RigidLoopVerifier, RecoversItWithFortyPercentWrongMatches) {
   RigidLoopVerifier verifier(RigidLoopVerifier::Options{});
   // 120 true pairs remain.
   expectRecoversTruth(scene, verifier.match(scene.input({VerifierScene::kCandidate})), 2e-3);
+}
+
+// 512 and 486 bits: the thresholds are fractions of the bits, so the same scene verifies, and an unrelated
+// keyframe still finds no match.
+TEST(RigidLoopVerifier, VerifiesLoopsWithAnyBinaryDescriptorLength) {
+  for (const DescriptorKind& kind : {testing::kBinary512, testing::kBinary486}) {
+    SCOPED_TRACE(kind.name);
+    const VerifierScene scene(0.4, kind, kind);
+    RigidLoopVerifier verifier(RigidLoopVerifier::Options{});
+    EXPECT_EQ(verifier.descriptorRefusal(kind), "");
+    expectRecoversTruth(scene, verifier.match(scene.input({VerifierScene::kCandidate})), 2e-3);
+    EXPECT_GE(verifier.lastMatches().size(), 100u);
+    EXPECT_TRUE(verifier.match(scene.input({VerifierScene::kUnrelated})).empty());
+    EXPECT_NE(verifier.lastRejection().find("keyframe 2: 0 descriptor matches"), std::string::npos)
+        << verifier.lastRejection();
+  }
+}
+
+TEST(RigidLoopVerifier, RejectsACandidateWithDescriptorsOfAnotherKind) {
+  const VerifierScene scene(0.0, kOrbDescriptorKind, testing::kBinary512);
+  RigidLoopVerifier verifier(RigidLoopVerifier::Options{});
+  EXPECT_TRUE(verifier.match(scene.input({VerifierScene::kUnrelated})).empty());
+  EXPECT_NE(verifier.lastRejection().find("keyframe 2: the current keyframe has orb256 (256-bit binary, "
+                                          "Hamming) descriptors but the candidate has binary512"),
+            std::string::npos)
+      << verifier.lastRejection();
+  EXPECT_NE(verifier.descriptorRefusal(DescriptorKind{"none", 0, DescriptorMetric::kHamming}), "");
+}
+
+TEST(RigidLoopVerifier, DefaultThresholdIsOrbSlamsFiftyBitsOfOrb) {
+  EXPECT_EQ(distanceInBits(RigidLoopVerifier::Options{}.max_descriptor_distance, kOrbDescriptorKind), 50);
 }
 
 TEST(RigidLoopVerifier, PairsTheLandmarksOfTheSamePointForFusion) {
@@ -546,7 +582,7 @@ void expectRejectedNamingTheKey(std::initializer_list<const char*> yamls) {
 
 TEST(LoopGeometryConfiguration, ParametersRejectBadValuesNamingTheKey) {
   expectRejectedNamingTheKey<RigidLoopVerifier>(
-      {"{ratio: 0}", "{max_descriptor_distance: 300}", "{min_matches: 3}", "{ransac_iterations: 0}",
+      {"{ratio: 0}", "{max_descriptor_distance: 50}", "{min_matches: 3}", "{ransac_iterations: 0}",
        "{chi2: -1}", "{min_inliers: 2}", "{covisible_neighbours: -1}", "{min_projected_matches: 0}"});
   expectRejectedNamingTheKey<EssentialGraphOptimizer>({"{iterations: 0}", "{min_covisibility_weight: 0}"});
 }

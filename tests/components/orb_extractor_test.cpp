@@ -73,7 +73,8 @@ std::vector<Match> matchRatio(const FeatureSet& a, const FeatureSet& b, double r
   for (int i = 0; i < static_cast<int>(a.size()); ++i) {
     int best = 257, second = 257, best_j = -1;
     for (int j = 0; j < static_cast<int>(b.size()); ++j) {
-      const int d = orbDistance(a.descriptors, i, b.descriptors, j);
+      const int d = hammingDistance(a.descriptors.ptr<std::uint8_t>(i), b.descriptors.ptr<std::uint8_t>(j),
+                                    kOrbDescriptorBytes);
       if (d < best) {
         second = best;
         best = d;
@@ -107,6 +108,7 @@ TEST(OrbExtractor, MeetsRequestedCountAndSpreadsFeaturesOverTheImage) {
   EXPECT_GE(f.size(), 900u);
   EXPECT_LE(f.size(), 1000u);
   EXPECT_EQ(f.descriptor_kind, kOrbDescriptorKind);
+  EXPECT_EQ(extractor.producedDescriptors(), kOrbDescriptorKind);  // what the start-up contract checks
   EXPECT_EQ(f.pyramid.levels, 8);
   EXPECT_FLOAT_EQ(f.pyramid.scale_factor, 1.2f);
   ASSERT_EQ(f.descriptors.rows, static_cast<int>(f.size()));
@@ -254,7 +256,8 @@ TEST(OrbExtractor, DescriptorBitsAreBalancedAndUnrelatedFeaturesFarApart) {
   distances.reserve(a.size() * b.size());
   for (int i = 0; i < static_cast<int>(a.size()); ++i)
     for (int j = 0; j < static_cast<int>(b.size()); ++j)
-      distances.push_back(orbDistance(a.descriptors, i, b.descriptors, j));
+      distances.push_back(hammingDistance(a.descriptors.ptr<std::uint8_t>(i),
+                                          b.descriptors.ptr<std::uint8_t>(j), kOrbDescriptorBytes));
   const double median_distance = median(distances);
   std::nth_element(distances.begin(), distances.begin() + static_cast<std::ptrdiff_t>(distances.size() / 100),
                    distances.end());
@@ -324,7 +327,10 @@ TEST(OrbExtractor, DescriptorsAreOpenCvOrbDescriptorsBitForBit) {
     ASSERT_EQ(expected.rows, static_cast<int>(keypoints.size()));
     EXPECT_LT(keypoints.size(), e.features.size());
     for (std::size_t k = 0; k < keypoints.size(); ++k)
-      ASSERT_EQ(orbDistance(expected, static_cast<int>(k), e.features.descriptors, keypoints[k].class_id), 0)
+      ASSERT_EQ(hammingDistance(expected.ptr<std::uint8_t>(static_cast<int>(k)),
+                                e.features.descriptors.ptr<std::uint8_t>(keypoints[k].class_id),
+                                kOrbDescriptorBytes),
+                0)
           << "feature " << keypoints[k].class_id;
   }
 }

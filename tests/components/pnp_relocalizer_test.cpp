@@ -1,4 +1,3 @@
-#include "components/features/orb_descriptor.hpp"
 #include "components/tracking/pnp_relocalizer.hpp"
 
 #include <algorithm>
@@ -8,7 +7,9 @@
 
 #include <gtest/gtest.h>
 
+#include "components/features/orb_descriptor.hpp"
 #include "core/composition/component_registry.hpp"
+#include "tests/support/wide_descriptors.hpp"
 
 namespace modslam {
 namespace {
@@ -167,6 +168,35 @@ TEST(PnpRelocalizer, FindsThePoseWithoutAPriorFromMatchingDescriptors) {
   EXPECT_EQ(estimate.inliers, static_cast<std::size_t>(flagged_true));
 }
 
+// Widened to 512 or 486 bits, the frame and the keyframe still match (fractions of the bits), and the
+// 512-bit rows, doubling every distance, give ORB's answer exactly.
+TEST(PnpRelocalizer, RelocalisesWithAnyBinaryDescriptorLength) {
+  const RelocScene orb_scene = makeRelocScene({.seed = 1});
+  PnpRelocalizer relocalizer(PnpRelocalizer::Options{});
+  const auto orb = relocalizer.estimate(orb_scene.input({orb_scene.candidate(7)}));
+  ASSERT_TRUE(orb.valid) << orb.failure_reason;
+  for (const DescriptorKind& kind : {testing::kBinary512, testing::kBinary486}) {
+    EXPECT_EQ(relocalizer.descriptorRefusal(kind), "");
+    RelocScene scene = makeRelocScene({.seed = 1});
+    testing::widenDescriptors(scene.frame, kind);
+    testing::widenDescriptors(scene.keyframe, kind);
+    const auto estimate = relocalizer.estimate(scene.input({scene.candidate(7)}));
+    ASSERT_TRUE(estimate.valid) << kind.name << ": " << estimate.failure_reason;
+    EXPECT_LT(translationError(estimate.T_world_camera.pose, scene.T_world_frame), 0.01) << kind.name;
+    EXPECT_LT(rotationErrorDeg(estimate.T_world_camera.pose, scene.T_world_frame), 0.3) << kind.name;
+    if (kind == testing::kBinary512) {
+      EXPECT_EQ(estimate.inlier_mask, orb.inlier_mask);
+      EXPECT_EQ(estimate.inliers, orb.inliers);
+    } else {
+      EXPECT_GT(estimate.inliers, 0.9 * orb.inliers) << kind.name;
+    }
+  }
+}
+
+TEST(PnpRelocalizer, DefaultThresholdIsOrbSlamsFiftyBitsOfOrb) {
+  EXPECT_EQ(distanceInBits(PnpRelocalizer::Options{}.max_descriptor_distance, kOrbDescriptorKind), 50);
+}
+
 TEST(PnpRelocalizer, MovesOnToTheNextCandidateWhenOneFails) {
   const RelocScene scene = makeRelocScene({.seed = 2});
   const RelocScene elsewhere =
@@ -245,13 +275,28 @@ TEST(PnpRelocalizer, NeedsMoreInliersWhenTheFrameHasMoreFeatures) {
 
 TEST(PnpRelocalizer, RejectsCandidatesWithOtherDescriptors) {
   RelocScene scene = makeRelocScene({.seed = 6});
-  scene.keyframe.descriptor_kind = DescriptorKind{"brief", 128, DescriptorMetric::kHamming};
+  testing::widenDescriptors(scene.keyframe, testing::kBinary512);
   PnpRelocalizer relocalizer(PnpRelocalizer::Options{});
   const auto estimate = relocalizer.estimate(scene.input({scene.candidate(5)}));
   EXPECT_FALSE(estimate.valid);
-  EXPECT_NE(estimate.failure_reason.find("descriptor kind 'brief' differs from the frame's 'orb256'"),
+  EXPECT_NE(estimate.failure_reason.find("the frame has orb256 (256-bit binary, Hamming) descriptors but the "
+                                         "keyframe has binary512 (512-bit binary, Hamming)"),
             std::string::npos)
       << estimate.failure_reason;
+}
+
+TEST(PnpRelocalizer, RefusesFramesWhoseDescriptorsAreNotBinaryRowsOfTheirKind) {
+  PnpRelocalizer relocalizer(PnpRelocalizer::Options{});
+  RelocScene scene = makeRelocScene({.seed = 6, .landmarks = 50, .distractors = 10});
+  scene.frame.descriptor_kind = testing::kBinary486;  // rows of 32 bytes, not 61
+  const auto short_rows = relocalizer.estimate(scene.input({scene.candidate(5)}));
+  EXPECT_FALSE(short_rows.valid);
+  EXPECT_NE(short_rows.failure_reason.find("need one CV_8UC1 row of 61 bytes per keypoint"),
+            std::string::npos)
+      << short_rows.failure_reason;
+  scene.frame.descriptor_kind = DescriptorKind{"none", 0, DescriptorMetric::kHamming};
+  EXPECT_FALSE(relocalizer.estimate(scene.input({scene.candidate(5)})).valid);
+  EXPECT_NE(relocalizer.descriptorRefusal(scene.frame.descriptor_kind), "");
 }
 
 TEST(PnpRelocalizer, WithoutCandidatesIsInvalidWithAReason) {
@@ -264,7 +309,7 @@ TEST(PnpRelocalizer, WithoutCandidatesIsInvalidWithAReason) {
 
 TEST(PnpRelocalizer, ParametersRejectBadValuesNamingTheKey) {
   for (const char* yaml :
-       {"{max_candidates: 0}", "{ratio: 1.5}", "{max_descriptor_distance: 300}", "{min_pnp_inliers: 4}",
+       {"{max_candidates: 0}", "{ratio: 1.5}", "{max_descriptor_distance: 50}", "{min_pnp_inliers: 4}",
         "{min_final_inliers: 0}", "{pnp_inlier_ratio: -0.1}", "{final_inlier_ratio: 2}"}) {
     Parameters parameters(YAML::Load(yaml), "tracking.relocalizer");
     const std::string key = YAML::Load(yaml).begin()->first.as<std::string>();

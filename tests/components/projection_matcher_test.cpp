@@ -8,6 +8,7 @@
 #include <memory>
 #include <random>
 #include <set>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -15,6 +16,7 @@
 #include <gtest/gtest.h>
 
 #include "components/features/orb_descriptor.hpp"
+#include "tests/support/wide_descriptors.hpp"
 
 namespace modslam {
 namespace {
@@ -208,9 +210,63 @@ TEST(ProjectionMatcher, ExactPoseMatchesNearlyEveryVisibleLandmarkToItsFeature) 
   for (const auto& m : matches) {
     const auto& l = scene.landmarks[scene.landmarkOf(m.landmark)];
     EXPECT_FLOAT_EQ(m.descriptor_distance, static_cast<float>(l.flipped_bits));
-    EXPECT_EQ(m.descriptor_distance,
-              orbDistance(l.descriptor.data(), scene.features.descriptors.ptr<std::uint8_t>(int(m.feature))));
+    EXPECT_EQ(
+        m.descriptor_distance,
+        hammingDistance(l.descriptor.data(), scene.features.descriptors.ptr<std::uint8_t>(int(m.feature)),
+                        kOrbDescriptorBytes));
   }
+}
+
+TEST(ProjectionMatcher, DefaultThresholdIsAHundredBitsOfOrb) {
+  EXPECT_EQ(distanceInBits(ProjectionMatcher::Options{}.max_descriptor_distance, kOrbDescriptorKind), 100);
+}
+
+// The flips of a landmark's feature sit in the first 16 bytes, which both widened kinds repeat once: every
+// true distance doubles, and the threshold, a fraction of the bits, follows. 512-bit rows double every
+// distance, so the result is ORB's exactly.
+TEST(ProjectionMatcher, MatchesAnyBinaryDescriptorLength) {
+  Scene orb_scene(1);
+  orb_scene.finish();
+  ProjectionMatcher matcher(ProjectionMatcher::Options{});
+  const auto orb = matcher.match(orb_scene.input(orb_scene.T_world_camera));
+  for (const DescriptorKind& kind : {testing::kBinary512, testing::kBinary486}) {
+    Scene scene(1);
+    scene.finish();
+    cv::Mat rows(static_cast<int>(scene.landmarks.size()), kOrbDescriptorBytes, CV_8UC1);
+    for (std::size_t l = 0; l < scene.landmarks.size(); ++l)
+      std::copy(scene.landmarks[l].descriptor.begin(), scene.landmarks[l].descriptor.end(),
+                rows.ptr<std::uint8_t>(int(l)));
+    const cv::Mat wide = testing::widenedRows(rows, kind);
+    for (ProjectionCandidate& c : scene.candidates)
+      c.descriptor = wide.ptr<std::uint8_t>(scene.landmarkOf(c.landmark));
+    testing::widenDescriptors(scene.features, kind);
+
+    const auto matches = matcher.match(scene.input(scene.T_world_camera));
+    const Tally t = tally(scene, matches);
+    EXPECT_GE(t.correct, static_cast<int>(0.95 * scene.visible().size())) << kind.name;
+    EXPECT_EQ(t.wrong, 0) << kind.name;
+    for (const auto& m : matches)
+      EXPECT_FLOAT_EQ(m.descriptor_distance,
+                      2.0f * static_cast<float>(scene.landmarks[scene.landmarkOf(m.landmark)].flipped_bits));
+    if (kind == testing::kBinary512) {
+      ASSERT_EQ(matches.size(), orb.size());
+      for (std::size_t k = 0; k < matches.size(); ++k) {
+        EXPECT_EQ(matches.items[k].feature, orb.items[k].feature);
+        EXPECT_EQ(matches.items[k].landmark, orb.items[k].landmark);
+      }
+    }
+  }
+  ProjectionMatcher any(ProjectionMatcher::Options{});
+  EXPECT_EQ(any.descriptorRefusal(testing::kBinary486), "");
+  EXPECT_NE(any.descriptorRefusal(DescriptorKind{"none", 0, DescriptorMetric::kHamming}), "");
+}
+
+TEST(ProjectionMatcher, RefusesFramesWithMalformedDescriptors) {
+  Scene scene(3, 10, 0);
+  scene.finish();
+  scene.features.descriptor_kind = testing::kBinary512;  // rows of 32 bytes
+  ProjectionMatcher matcher(ProjectionMatcher::Options{});
+  EXPECT_THROW(matcher.match(scene.input(scene.T_world_camera)), std::invalid_argument);
 }
 
 TEST(ProjectionMatcher, PerturbedPoseStillMatchesNearlyAll) {
@@ -476,7 +532,7 @@ TEST(ProjectionMatcher, StereoCheckRejectsFeaturesWithTheWrongRightCoordinate) {
 }
 
 TEST(ProjectionMatcher, ParametersAreReadAndBadValuesRejectedNamingTheKey) {
-  for (const char* yaml : {"{max_descriptor_distance: 0}", "{max_descriptor_distance: 257}", "{ratio: 0}",
+  for (const char* yaml : {"{max_descriptor_distance: 0}", "{max_descriptor_distance: 100}", "{ratio: 0}",
                            "{ratio: 1.5}", "{min_viewing_cos: 1.5}", "{min_viewing_cos: -2}"}) {
     Parameters parameters(YAML::Load(yaml), "tracking.matcher");
     const std::string key = YAML::Load(yaml).begin()->first.as<std::string>();
@@ -488,10 +544,12 @@ TEST(ProjectionMatcher, ParametersAreReadAndBadValuesRejectedNamingTheKey) {
     }
   }
 
-  // A value that is read changes the result: with at most 2 bits apart, only features with <= 2 flips match.
+  // A value that is read changes the result: with at most 2 bits apart (2 / 256 of ORB's bits), only
+  // features with <= 2 flips match.
   Scene scene(9);
   scene.finish();
-  Parameters strict(YAML::Load("{max_descriptor_distance: 2, check_orientation: false}"), "tracking.matcher");
+  Parameters strict(YAML::Load("{max_descriptor_distance: 0.0078125, check_orientation: false}"),
+                    "tracking.matcher");
   ProjectionMatcher matcher(strict);
   strict.finish();
   const Tally t = tally(scene, matcher.match(scene.input(scene.T_world_camera)));

@@ -1,4 +1,3 @@
-#include "components/features/orb_descriptor.hpp"
 #include "components/features/stereo_depth_association.hpp"
 
 #include <algorithm>
@@ -15,9 +14,11 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "components/features/orb_descriptor.hpp"
 #include "components/features/orb_extractor.hpp"
 #include "core/camera/stereo_rectifier.hpp"
 #include "core/composition/component_registry.hpp"
+#include "tests/support/wide_descriptors.hpp"
 
 namespace modslam {
 namespace {
@@ -231,9 +232,19 @@ TEST(StereoDepthAssociation, RejectsInconsistentInput) {
 
   EXPECT_THROW(association.extract({nullptr, &right, pair.left, pair.right, &camera}), std::invalid_argument);
   EXPECT_THROW(association.extract({&left, &right, pair.left, pair.right, nullptr}), std::invalid_argument);
+  // Left and right of different kinds, a kind that is not binary, rows shorter than the kind says.
   FeatureSet other_kind = right;
-  other_kind.descriptor_kind = DescriptorKind{"sift128", 128, DescriptorMetric::kHamming};
+  testing::widenDescriptors(other_kind, testing::kBinary512);
   EXPECT_THROW(association.extract({&left, &other_kind, pair.left, pair.right, &camera}),
+               std::invalid_argument);
+  FeatureSet not_binary = right;
+  not_binary.descriptor_kind = DescriptorKind{"none", 0, DescriptorMetric::kHamming};
+  EXPECT_THROW(association.extract({&left, &not_binary, pair.left, pair.right, &camera}),
+               std::invalid_argument);
+  EXPECT_NE(association.descriptorRefusal(not_binary.descriptor_kind), "");
+  FeatureSet short_rows = right;
+  short_rows.descriptor_kind = testing::kBinary486;
+  EXPECT_THROW(association.extract({&left, &short_rows, pair.left, pair.right, &camera}),
                std::invalid_argument);
   FeatureSet deep_octave = left;
   deep_octave.keypoints[0].octave = 8;
@@ -256,10 +267,54 @@ TEST(StereoDepthAssociation, RejectsInconsistentInput) {
   EXPECT_TRUE(std::all_of(result.depth.begin(), result.depth.end(), [](float d) { return d == -1.0f; }));
 }
 
+TEST(StereoDepthAssociation, DefaultThresholdIsSeventyFiveBitsOfOrb) {
+  EXPECT_EQ(distanceInBits(StereoDepthAssociation::Options{}.max_descriptor_distance, kOrbDescriptorKind),
+            75);
+}
+
+// 512-bit rows repeating the 256-bit ones double every distance and the threshold (150 bits): the result is
+// ORB's exactly. 486-bit rows change the distances unevenly, and the disparities must still be recovered.
+TEST(StereoDepthAssociation, AssociatesAnyBinaryDescriptorLength) {
+  const StereoCamera camera = makeCamera();
+  const StereoPair pair = makePair(1);
+  const FeatureSet left = detect(pair.left, camera.camera, Extractor::kOpenCv);
+  const FeatureSet right = detect(pair.right, camera.camera, Extractor::kOpenCv);
+  StereoDepthAssociation association{StereoDepthAssociation::Options{}};
+  const FeatureSet orb = association.extract({&left, &right, pair.left, pair.right, &camera});
+  for (const DescriptorKind& kind : {testing::kBinary512, testing::kBinary486}) {
+    EXPECT_EQ(association.descriptorRefusal(kind), "");
+    FeatureSet wide_left = left, wide_right = right;
+    testing::widenDescriptors(wide_left, kind);
+    testing::widenDescriptors(wide_right, kind);
+    const FeatureSet result = association.extract({&wide_left, &wide_right, pair.left, pair.right, &camera});
+    ASSERT_EQ(result.depth.size(), left.size());
+    EXPECT_EQ(result.descriptor_kind, kind);
+    if (kind == testing::kBinary512) {
+      EXPECT_EQ(result.depth, orb.depth);
+      EXPECT_EQ(result.right_u, orb.right_u);
+      continue;
+    }
+    std::size_t associated = 0;
+    std::vector<double> errors;
+    for (std::size_t i = 0; i < result.size(); ++i) {
+      if (!result.hasDepth(static_cast<FeatureIndex>(i))) continue;
+      ++associated;
+      const Keypoint& kp = result.keypoints[i];
+      if (std::abs(kp.undistorted.y() - 240.0f) < 24.0f) continue;
+      const float truth = kp.undistorted.y() < 240.0f ? kUpperDisparity : kLowerDisparity;
+      errors.push_back(std::abs(kp.undistorted.x() - result.right_u[i] - truth));
+    }
+    ASSERT_FALSE(errors.empty());
+    EXPECT_GE(static_cast<double>(associated), 0.5 * static_cast<double>(left.size()));
+    EXPECT_LT(quantile(errors, 0.5), 0.1);
+    EXPECT_LT(quantile(errors, 0.95), 0.5);
+  }
+}
+
 TEST(StereoDepthAssociation, ParametersRejectBadValuesNamingTheKey) {
   for (const auto& [yaml, key] : std::vector<std::pair<std::string, std::string>>{
            {"{max_descriptor_distance: -1}", "max_descriptor_distance"},
-           {"{max_descriptor_distance: 257}", "max_descriptor_distance"},
+           {"{max_descriptor_distance: 75}", "max_descriptor_distance"},
            {"{min_depth: 0}", "min_depth"},
            {"{max_depth: 0.05}", "max_depth"},
            {"{min_depth: 5, max_depth: 4}", "max_depth"},
@@ -283,12 +338,12 @@ TEST(StereoDepthAssociation, IsBuiltFromACompositionByName) {
   StereoDepthAssociation::registerWith(registry);
   auto composition = Composition::parse(R"(
 tracking:
-  stereo: {component: stereo_depth_association, params: {max_descriptor_distance: 60, max_depth: 30}}
+  stereo: {component: stereo_depth_association, params: {max_descriptor_distance: 0.25, max_depth: 30}}
 )");
   auto component = registry.create<FComponent<StereoDepthInput>>(composition.slot("tracking", "stereo"));
   auto* association = dynamic_cast<StereoDepthAssociation*>(component.get());
   ASSERT_NE(association, nullptr);
-  EXPECT_EQ(association->options().max_descriptor_distance, 60);
+  EXPECT_EQ(association->options().max_descriptor_distance, 0.25);
   EXPECT_EQ(association->options().max_depth, 30.0);
   EXPECT_EQ(association->options().patch_radius, 5);
 

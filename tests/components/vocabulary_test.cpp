@@ -555,12 +555,15 @@ TEST(IncrementalVocabulary, ApproximateSearchFindsTheNearestWordOnClusteredData)
   for (int q = 0; q < queries.rows; ++q) {
     int best = 51;
     for (int w = 0; w < words.rows; ++w)
-      best = std::min(best, orbDistance(queries, q, words, w));
+      best = std::min(best, hammingDistance(queries.ptr<std::uint8_t>(q), words.ptr<std::uint8_t>(w),
+                                            kOrbDescriptorBytes));
     if (best > 50) continue;
     const int band = best <= 20 ? 0 : 1;
     ++near[band];
     nearest[band] += found.words[q].valid() &&
-                     orbDistance(queries, q, words, static_cast<int>(found.words[q].value)) == best;
+                     hammingDistance(queries.ptr<std::uint8_t>(q),
+                                     words.ptr<std::uint8_t>(static_cast<int>(found.words[q].value)),
+                                     kOrbDescriptorBytes) == best;
   }
   ASSERT_GT(near[0] + near[1], 1900);
   ASSERT_GT(near[0], 500);

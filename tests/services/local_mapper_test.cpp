@@ -112,7 +112,8 @@ class TwoKeyframeScene {
 struct MapperUnderTest {
   explicit MapperUnderTest(const TwoKeyframeScene& scene, bool insertion_only = false) {
     Composition composition = Composition::load(kComposition);
-    slots = MappingSlots::fromComposition(composition, builtinComponents(), insertion_only);
+    slots =
+        MappingSlots::fromComposition(composition, builtinComponents(), kOrbDescriptorKind, insertion_only);
     Parameters settings = composition.settings("mapping");
     mapper = std::make_unique<LocalMapper>(slots, MappingSettings::fromParameters(settings),
                                            MappingCamera{scene.camera, scene.bf, scene.baseline}, ids);
@@ -199,7 +200,8 @@ TEST(MappingSlots, InsertionOnlyStillValidatesEverySlot) {
       "mapping:\n"
       "  store: {component: keyframe_map_store}\n"
       "  bundle_adjuster: {component: ceres_local_bundle_adjuster, params: {first_iteration: 3}}\n");
-  EXPECT_THROW(MappingSlots::fromComposition(composition, builtinComponents(), true), ConfigError);
+  EXPECT_THROW(MappingSlots::fromComposition(composition, builtinComponents(), kOrbDescriptorKind, true),
+               ConfigError);
 }
 
 TEST(MappingSlots, TriangulationNeedsBothItsSlots) {
@@ -208,7 +210,7 @@ TEST(MappingSlots, TriangulationNeedsBothItsSlots) {
       "  store: {component: keyframe_map_store}\n"
       "  triangulator: {component: landmark_triangulator}\n");
   try {
-    MappingSlots::fromComposition(composition, builtinComponents());
+    MappingSlots::fromComposition(composition, builtinComponents(), kOrbDescriptorKind);
     FAIL() << "expected a ConfigError";
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("triangulation_matcher"), std::string::npos) << e.what();
