@@ -76,8 +76,6 @@ class ProjectionMatcher : public CComponent<ProjectionMatchInput, C2FeatureLandm
   CorrespondenceSet<C2FeatureLandmark> match(const ProjectionMatchInput& input) override;
   std::string descriptorRefusal(const DescriptorKind& kind) const override;
 
-  const Options& options() const { return options_; }
-
   static void registerWith(ComponentRegistry& registry);
 
  private:
