@@ -86,8 +86,6 @@ class OrbExtractor : public FComponent<ImageFeatureInput> {
   // The same features plus the pyramid they were detected in (a fresh allocation each call, the caller's
   // to keep).
   OrbExtraction extractWithPyramid(const ImageFeatureInput& input);
-  // kOrbDescriptorKind, for the start-up descriptor contract.
-  std::optional<DescriptorKind> producedDescriptors() const override;
 
   const OrbExtractorOptions& options() const { return options_; }
   // The share of `features` each level aims for, proportional to the level's area. A level that cannot

@@ -16,6 +16,7 @@
 #include <gtest/gtest.h>
 
 #include "components/component_catalogue.hpp"
+#include "components/features/orb_descriptor.hpp"
 #include "core/composition/composition.hpp"
 #include "services/datasets/dataset.hpp"
 #include "services/mapping/local_mapper.hpp"
@@ -45,7 +46,7 @@ TrackedRun track(const Dataset& dataset, std::size_t frames, std::size_t lag) {
   Parameters mapping_parameters = composition.settings("mapping");
   const MappingSettings mapping_settings = MappingSettings::fromParameters(mapping_parameters);
 
-  MappingSlots mapping_slots = MappingSlots::fromComposition(composition, registry, /*insertion_only=*/true);
+  MappingSlots mapping_slots = MappingSlots::fromComposition(composition, registry, kOrbDescriptorKind, /*insertion_only=*/true);
   const auto store = mapping_slots.store;
   BoundedQueue<MapChange> keyframes(64, OverflowPolicy::kBlock);
   IdAllocator<SampleId> sample_ids;

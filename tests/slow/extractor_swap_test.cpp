@@ -10,7 +10,7 @@
 
 #include "components/component_catalogue.hpp"
 #include "services/evaluation/trajectory_evaluation.hpp"
-#include "services/pipeline/dataset_runner.hpp"
+#include "services/offline/dataset_runner.hpp"
 #include "tests/support/synthetic_sequences.hpp"
 
 namespace modslam {
