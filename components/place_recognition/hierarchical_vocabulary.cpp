@@ -15,9 +15,9 @@
 
 #include <opencv2/core.hpp>
 
-#include "components/features/orb_descriptor.hpp"
 #include "core/composition/component_registry.hpp"
 #include "core/composition/parameters.hpp"
+#include "core/entities/descriptor.hpp"
 
 namespace modslam {
 
@@ -29,6 +29,23 @@ struct HierarchicalVocabulary::LoadedTree {
   std::vector<VocabularyNode> nodes;
   std::string source;
   std::function<std::string(std::uint32_t)> where;
+};
+
+struct HierarchicalVocabulary::Tree {
+  std::string source;
+  int k = 0;
+  int levels = 0;
+  int bytes = 0;  // of every descriptor
+  std::vector<VocabularyNode> nodes;
+  // Search layout: node n's children are child_index[child_begin[n] .. child_begin[n + 1]), their
+  // descriptors child_bytes[bytes x (...)] in the same order, so a descent reads each level's candidates
+  // contiguously.
+  std::vector<std::uint32_t> child_begin;
+  std::vector<std::uint32_t> child_index;
+  std::vector<std::uint8_t> child_bytes;
+  std::vector<std::uint32_t> node_word;  // word of a leaf node
+  std::vector<std::uint32_t> word_nodes;
+  std::vector<double> word_weight;
 };
 
 namespace {
@@ -95,6 +112,7 @@ HierarchicalVocabulary::LoadedTree loadText(const std::filesystem::path& file, c
   std::size_t line_number = 0;
   std::size_t position = 0;
   bool header_read = false;
+  std::size_t descriptor_bytes = 0;
   while (position < content.size()) {
     std::size_t end = content.find('\n', position);
     if (end == std::string::npos) end = content.size();
@@ -114,12 +132,19 @@ HierarchicalVocabulary::LoadedTree loadText(const std::filesystem::path& file, c
       continue;
     }
     if (fields.empty()) continue;
-    constexpr std::size_t kFields = 3 + kOrbDescriptorBytes;
-    if (fields.size() != kFields)
-      fail(source, at + ": expected " + std::to_string(kFields) +
-                       " fields (parent id, leaf flag, 32 descriptor bytes, weight), found " +
-                       std::to_string(fields.size()) +
-                       " (truncated line or a descriptor that is not 32 bytes?)");
+    // The first node's line tells the descriptor length; every other line must agree.
+    if (descriptor_bytes == 0) {
+      if (fields.size() < 4)
+        fail(source, at + ": expected parent id, leaf flag, descriptor bytes and weight, found " +
+                         std::to_string(fields.size()) + " fields");
+      descriptor_bytes = fields.size() - 3;
+    }
+    const std::size_t expected = 3 + descriptor_bytes;
+    if (fields.size() != expected)
+      fail(source,
+           at + ": expected " + std::to_string(expected) + " fields (parent id, leaf flag, " +
+               std::to_string(descriptor_bytes) + " descriptor bytes as on the first node, weight), found " +
+               std::to_string(fields.size()) + " (truncated line or a descriptor of another length?)");
     VocabularyNode node;
     int leaf = 0;
     if (!parseNumber(fields[0], node.parent))
@@ -127,15 +152,16 @@ HierarchicalVocabulary::LoadedTree loadText(const std::filesystem::path& file, c
     if (!parseNumber(fields[1], leaf) || (leaf != 0 && leaf != 1))
       fail(source, at + ": leaf flag '" + std::string(fields[1]) + "' is not 0 or 1");
     node.leaf = leaf == 1;
-    for (int b = 0; b < kOrbDescriptorBytes; ++b) {
+    node.descriptor.resize(descriptor_bytes);
+    for (std::size_t b = 0; b < descriptor_bytes; ++b) {
       unsigned value = 0;
       if (!parseNumber(fields[2 + b], value) || value > 255)
         fail(source, at + ": descriptor byte " + std::to_string(b) + " '" + std::string(fields[2 + b]) +
                          "' is not an integer in [0, 255]");
       node.descriptor[b] = static_cast<std::uint8_t>(value);
     }
-    if (!parseNumber(fields[kFields - 1], node.weight))
-      fail(source, at + ": weight '" + std::string(fields[kFields - 1]) + "' is not a number");
+    if (!parseNumber(fields[expected - 1], node.weight))
+      fail(source, at + ": weight '" + std::string(fields[expected - 1]) + "' is not a number");
     tree.nodes.push_back(node);
     node_line.push_back(line_number);
   }
@@ -172,6 +198,7 @@ HierarchicalVocabulary::LoadedTree loadFileStorage(const std::filesystem::path& 
     tree.nodes.resize(count + 1);
     std::vector<bool> seen(count + 1, false);
     std::vector<bool> has_children(count + 1, false);
+    std::size_t descriptor_bytes = 0;
     for (std::size_t i = 0; i < count; ++i) {
       const cv::FileNode n = nodes[static_cast<int>(i)];
       const std::string at = "vocabulary.nodes[" + std::to_string(i) + "].";
@@ -195,9 +222,14 @@ HierarchicalVocabulary::LoadedTree loadFileStorage(const std::filesystem::path& 
       std::vector<std::string_view> fields;
       const std::string text = static_cast<std::string>(descriptor);
       splitFields(text, fields);
-      if (fields.size() != std::size_t(kOrbDescriptorBytes))
-        fail(source, at + "descriptor has " + std::to_string(fields.size()) + " bytes, expected 32");
-      for (int b = 0; b < kOrbDescriptorBytes; ++b) {
+      if (descriptor_bytes == 0) descriptor_bytes = fields.size();  // the first node tells the length
+      if (fields.empty() || fields.size() != descriptor_bytes)
+        fail(source,
+             at + "descriptor has " + std::to_string(fields.size()) + " bytes, expected " +
+                 (descriptor_bytes == 0 ? std::string("at least 1")
+                                        : std::to_string(descriptor_bytes) + " as on the first node"));
+      node.descriptor.resize(descriptor_bytes);
+      for (std::size_t b = 0; b < descriptor_bytes; ++b) {
         unsigned value = 0;
         if (!parseNumber(fields[b], value) || value > 255)
           fail(source, at + "descriptor byte " + std::to_string(b) + " '" + std::string(fields[b]) +
@@ -260,125 +292,202 @@ HierarchicalVocabulary::HierarchicalVocabulary(int k, int levels, std::vector<Vo
     : HierarchicalVocabulary(LoadedTree{k, levels, std::move(nodes), std::move(source),
                                         [](std::uint32_t node) { return "node " + std::to_string(node); }}) {}
 
-HierarchicalVocabulary::HierarchicalVocabulary(LoadedTree&& tree)
-    : source_(std::move(tree.source)), k_(tree.k), levels_(tree.levels), nodes_(std::move(tree.nodes)) {
-  if (k_ < 2) fail(source_, "k = " + std::to_string(k_) + ", must be at least 2");
-  if (levels_ < 1) fail(source_, "L = " + std::to_string(levels_) + ", must be at least 1");
-  if (nodes_.size() < 2 || nodes_[0].leaf) fail(source_, "the tree has no words (no nodes below the root)");
-  const std::size_t count = nodes_.size();
+HierarchicalVocabulary::HierarchicalVocabulary(LoadedTree&& loaded) {
+  Tree tree;
+  tree.source = std::move(loaded.source);
+  tree.k = loaded.k;
+  tree.levels = loaded.levels;
+  tree.nodes = std::move(loaded.nodes);
+  const std::string& source = tree.source;
+  std::vector<VocabularyNode>& nodes = tree.nodes;
+  if (tree.k < 2) fail(source, "k = " + std::to_string(tree.k) + ", must be at least 2");
+  if (tree.levels < 1) fail(source, "L = " + std::to_string(tree.levels) + ", must be at least 1");
+  if (nodes.size() < 2 || nodes[0].leaf) fail(source, "the tree has no words (no nodes below the root)");
+  tree.bytes = static_cast<int>(nodes[1].descriptor.size());
+  if (tree.bytes == 0) fail(source, loaded.where(1) + ": the descriptor is empty");
+  const std::size_t count = nodes.size();
   std::vector<std::uint32_t> children(count, 0);
   std::vector<int> depth(count, 0);
   for (std::size_t i = 1; i < count; ++i) {
-    const VocabularyNode& node = nodes_[i];
+    const VocabularyNode& node = nodes[i];
     const auto id = static_cast<std::uint32_t>(i);
     if (node.parent >= id)
-      fail(source_, tree.where(id) + ": parent id " + std::to_string(node.parent) +
-                        " is not an earlier node (ids must grow from parent to child)");
-    if (nodes_[node.parent].leaf)
-      fail(source_, tree.where(id) + ": parent " + std::to_string(node.parent) + " is a leaf");
-    if (++children[node.parent] > std::uint32_t(k_))
-      fail(source_, tree.where(id) + ": node " + std::to_string(node.parent) +
-                        " has more than k = " + std::to_string(k_) + " children");
+      fail(source, loaded.where(id) + ": parent id " + std::to_string(node.parent) +
+                       " is not an earlier node (ids must grow from parent to child)");
+    if (nodes[node.parent].leaf)
+      fail(source, loaded.where(id) + ": parent " + std::to_string(node.parent) + " is a leaf");
+    if (++children[node.parent] > std::uint32_t(tree.k))
+      fail(source, loaded.where(id) + ": node " + std::to_string(node.parent) +
+                       " has more than k = " + std::to_string(tree.k) + " children");
     depth[i] = depth[node.parent] + 1;
-    if (depth[i] > levels_)
-      fail(source_, tree.where(id) + ": depth " + std::to_string(depth[i]) +
-                        " exceeds L = " + std::to_string(levels_));
+    if (depth[i] > tree.levels)
+      fail(source, loaded.where(id) + ": depth " + std::to_string(depth[i]) +
+                       " exceeds L = " + std::to_string(tree.levels));
     if (!std::isfinite(node.weight) || node.weight < 0)
-      fail(source_, tree.where(id) + ": weight " + std::to_string(node.weight) + " is not finite and >= 0");
+      fail(source, loaded.where(id) + ": weight " + std::to_string(node.weight) + " is not finite and >= 0");
+    if (node.descriptor.size() != std::size_t(tree.bytes))
+      fail(source, loaded.where(id) + ": descriptor of " + std::to_string(node.descriptor.size()) +
+                       " bytes, node 1's has " + std::to_string(tree.bytes));
   }
   for (std::size_t i = 0; i < count; ++i)
-    if (!nodes_[i].leaf && children[i] == 0)
-      fail(source_, (i == 0 ? std::string("the root") : tree.where(static_cast<std::uint32_t>(i))) +
-                        " is an inner node without children (truncated file?)");
+    if (!nodes[i].leaf && children[i] == 0)
+      fail(source, (i == 0 ? std::string("the root") : loaded.where(static_cast<std::uint32_t>(i))) +
+                       " is an inner node without children (truncated file?)");
 
-  child_begin_.assign(count + 1, 0);
+  const std::size_t bytes = std::size_t(tree.bytes);
+  tree.child_begin.assign(count + 1, 0);
   for (std::size_t i = 0; i < count; ++i)
-    child_begin_[i + 1] = child_begin_[i] + children[i];
-  child_index_.resize(count - 1);
-  child_bits_.resize(count - 1);
-  std::vector<std::uint32_t> fill(child_begin_.begin(), child_begin_.end() - 1);
-  node_word_.assign(count, kNoWord);
+    tree.child_begin[i + 1] = tree.child_begin[i] + children[i];
+  tree.child_index.resize(count - 1);
+  tree.child_bytes.resize((count - 1) * bytes);
+  std::vector<std::uint32_t> fill(tree.child_begin.begin(), tree.child_begin.end() - 1);
+  tree.node_word.assign(count, kNoWord);
   for (std::size_t i = 1; i < count; ++i) {
-    const std::uint32_t slot = fill[nodes_[i].parent]++;
-    child_index_[slot] = static_cast<std::uint32_t>(i);
-    std::memcpy(child_bits_[slot].data(), nodes_[i].descriptor.data(), kOrbDescriptorBytes);
-    if (nodes_[i].leaf) {
-      node_word_[i] = static_cast<std::uint32_t>(word_nodes_.size());
-      word_nodes_.push_back(static_cast<std::uint32_t>(i));
-      word_weight_.push_back(nodes_[i].weight);
+    const std::uint32_t slot = fill[nodes[i].parent]++;
+    tree.child_index[slot] = static_cast<std::uint32_t>(i);
+    std::memcpy(tree.child_bytes.data() + slot * bytes, nodes[i].descriptor.data(), bytes);
+    if (nodes[i].leaf) {
+      tree.node_word[i] = static_cast<std::uint32_t>(tree.word_nodes.size());
+      tree.word_nodes.push_back(static_cast<std::uint32_t>(i));
+      tree.word_weight.push_back(nodes[i].weight);
     }
   }
+  tree_ = std::make_shared<const Tree>(std::move(tree));
 }
 
-WordId HierarchicalVocabulary::quantise(const std::uint8_t* descriptor) const {
-  Bits query;
-  std::memcpy(query.data(), descriptor, kOrbDescriptorBytes);
+namespace {
+
+using Tree = HierarchicalVocabulary::Tree;
+
+WordId quantiseOne(const Tree& tree, const std::uint8_t* descriptor) {
+  const int bytes = tree.bytes;
   std::uint32_t node = 0;
-  while (child_begin_[node] != child_begin_[node + 1]) {
-    const std::uint32_t begin = child_begin_[node];
-    const std::uint32_t end = child_begin_[node + 1];
+  while (tree.child_begin[node] != tree.child_begin[node + 1]) {
+    const std::uint32_t begin = tree.child_begin[node];
+    const std::uint32_t end = tree.child_begin[node + 1];
     std::uint32_t best = begin;
     int best_distance = std::numeric_limits<int>::max();
     for (std::uint32_t c = begin; c < end; ++c) {
-      const Bits& bits = child_bits_[c];
-      const int distance = std::popcount(bits[0] ^ query[0]) + std::popcount(bits[1] ^ query[1]) +
-                           std::popcount(bits[2] ^ query[2]) + std::popcount(bits[3] ^ query[3]);
+      const int distance =
+          hammingDistance(tree.child_bytes.data() + std::size_t(c) * bytes, descriptor, bytes);
       if (distance < best_distance) {
         best_distance = distance;
         best = c;
       }
     }
-    node = child_index_[best];
+    node = tree.child_index[best];
   }
-  return WordId(node_word_[node]);
+  return WordId(tree.node_word[node]);
 }
 
-FeatureSet HierarchicalVocabulary::extract(const FeatureSet& features) {
-  if (features.descriptor_kind != kOrbDescriptorKind)
-    throw std::invalid_argument("dbow2_vocabulary: descriptors are '" + features.descriptor_kind.name +
-                                "', expected '" + kOrbDescriptorKind.name + "'");
+std::string refusal(const Tree& tree, const DescriptorKind& kind) {
+  if (std::string binary = binaryDescriptorRefusal("dbow2_vocabulary", kind); !binary.empty()) return binary;
+  if (kind.bytes() != tree.bytes)
+    return "dbow2_vocabulary: " + tree.source + " holds " + std::to_string(tree.bytes) +
+           "-byte descriptors and cannot quantise " + describe(kind) + " (" + std::to_string(kind.bytes()) +
+           " bytes); train one for it with modslam_vocab";
+  return {};
+}
+
+FeatureSet quantiseAll(const Tree& tree, const FeatureSet& features) {
+  if (const std::string why = refusal(tree, features.descriptor_kind); !why.empty())
+    throw std::invalid_argument(why);
   const cv::Mat& d = features.descriptors;
   if (d.rows != static_cast<int>(features.size()) ||
-      (d.rows > 0 && (d.type() != CV_8UC1 || d.cols != kOrbDescriptorBytes)))
-    throw std::invalid_argument("dbow2_vocabulary: expected one 32-byte CV_8UC1 descriptor row per keypoint");
+      (d.rows > 0 && (d.type() != CV_8UC1 || d.cols != tree.bytes)))
+    throw std::invalid_argument("dbow2_vocabulary: expected one " + std::to_string(tree.bytes) +
+                                "-byte CV_8UC1 descriptor row per keypoint");
   FeatureSet out = features;
   out.words.resize(features.size());
   for (int i = 0; i < d.rows; ++i)
-    out.words[i] = quantise(d.ptr<std::uint8_t>(i));
+    out.words[i] = quantiseOne(tree, d.ptr<std::uint8_t>(i));
   return out;
 }
 
-double HierarchicalVocabulary::wordWeight(WordId word) const {
-  if (!word.valid() || word.value >= word_weight_.size())
-    throw std::invalid_argument("dbow2_vocabulary: word " + std::to_string(word.value) + " is not in " +
-                                source_);
-  return word_weight_[word.value];
-}
-
-BowVector HierarchicalVocabulary::bagOfWords(const FeatureSet& with_words) const {
+BowVector bag(const Tree& tree, const FeatureSet& with_words) {
   std::vector<std::uint32_t> words;
   words.reserve(with_words.words.size());
   for (const WordId w : with_words.words) {
     if (!w.valid()) continue;
-    if (w.value >= word_weight_.size())
+    if (w.value >= tree.word_weight.size())
       throw std::invalid_argument("dbow2_vocabulary: word " + std::to_string(w.value) + " is not in " +
-                                  source_);
+                                  tree.source);
     words.push_back(static_cast<std::uint32_t>(w.value));
   }
-  return tfIdfBag(std::move(words), [&](std::uint32_t w) { return double(word_weight_[w]); });
+  return tfIdfBag(std::move(words), [&](std::uint32_t w) { return double(tree.word_weight[w]); });
+}
+
+// The vocabulary never changes, so a version is its tree.
+class TreeVersion : public VocabularyVersion {
+ public:
+  explicit TreeVersion(std::shared_ptr<const Tree> tree) : tree_(std::move(tree)) {}
+  FeatureSet quantise(const FeatureSet& features) const override { return quantiseAll(*tree_, features); }
+  BowVector bagOfWords(const FeatureSet& with_words) const override { return bag(*tree_, with_words); }
+  std::size_t wordCount() const override { return tree_->word_nodes.size(); }
+
+ private:
+  std::shared_ptr<const Tree> tree_;
+};
+
+}  // namespace
+
+std::string HierarchicalVocabulary::descriptorRefusal(const DescriptorKind& kind) const {
+  return refusal(*tree_, kind);
+}
+
+WordId HierarchicalVocabulary::quantise(const std::uint8_t* descriptor) const {
+  return quantiseOne(*tree_, descriptor);
+}
+
+FeatureSet HierarchicalVocabulary::extract(const FeatureSet& features) {
+  return quantiseAll(*tree_, features);
+}
+
+double HierarchicalVocabulary::wordWeight(WordId word) const {
+  if (!word.valid() || word.value >= tree_->word_weight.size())
+    throw std::invalid_argument("dbow2_vocabulary: word " + std::to_string(word.value) + " is not in " +
+                                tree_->source);
+  return tree_->word_weight[word.value];
+}
+
+BowVector HierarchicalVocabulary::bagOfWords(const FeatureSet& with_words) const {
+  return bag(*tree_, with_words);
+}
+
+std::shared_ptr<const VocabularyVersion> HierarchicalVocabulary::version() {
+  if (!version_) version_ = std::make_shared<const TreeVersion>(tree_);
+  return version_;
+}
+
+std::size_t HierarchicalVocabulary::wordCount() const {
+  return tree_->word_nodes.size();
+}
+int HierarchicalVocabulary::branching() const {
+  return tree_->k;
+}
+int HierarchicalVocabulary::levels() const {
+  return tree_->levels;
+}
+int HierarchicalVocabulary::descriptorBytes() const {
+  return tree_->bytes;
+}
+const std::vector<VocabularyNode>& HierarchicalVocabulary::nodes() const {
+  return tree_->nodes;
 }
 
 std::string HierarchicalVocabulary::description() const {
-  return "dbow2_vocabulary: k=" + std::to_string(k_) + " L=" + std::to_string(levels_) + ", " +
-         std::to_string(wordCount()) + " words, from " + source_;
+  return "dbow2_vocabulary: k=" + std::to_string(tree_->k) + " L=" + std::to_string(tree_->levels) + ", " +
+         std::to_string(wordCount()) + " words of " + std::to_string(tree_->bytes) +
+         "-byte descriptors, from " + tree_->source;
 }
 
 void HierarchicalVocabulary::save(const std::filesystem::path& file) const {
-  std::string out = std::to_string(k_) + " " + std::to_string(levels_) + " 0 0\n";
-  out.reserve(nodes_.size() * 120);
+  const std::vector<VocabularyNode>& nodes = tree_->nodes;
+  std::string out = std::to_string(tree_->k) + " " + std::to_string(tree_->levels) + " 0 0\n";
+  out.reserve(nodes.size() * (4 * std::size_t(tree_->bytes) + 24));
   char buffer[64];
-  for (std::size_t i = 1; i < nodes_.size(); ++i) {
-    const VocabularyNode& node = nodes_[i];
+  for (std::size_t i = 1; i < nodes.size(); ++i) {
+    const VocabularyNode& node = nodes[i];
     out += std::to_string(node.parent);
     out += node.leaf ? " 1" : " 0";
     for (const std::uint8_t byte : node.descriptor) {
@@ -400,8 +509,8 @@ void HierarchicalVocabulary::save(const std::filesystem::path& file) const {
 void HierarchicalVocabulary::registerWith(ComponentRegistry& registry) {
   registry.add<VisualVocabulary, HierarchicalVocabulary>(
       "dbow2_vocabulary",
-      "F (visual words): trained DBoW2 / ORB-SLAM2 vocabulary (ORBvoc.txt or FileStorage .yml[.gz]), tf-idf, "
-      "L1 score");
+      "F (visual words): trained DBoW2 / ORB-SLAM2 vocabulary (ORBvoc.txt or FileStorage .yml[.gz]) of any "
+      "binary descriptor length, tf-idf, L1 score");
 }
 
 }  // namespace modslam

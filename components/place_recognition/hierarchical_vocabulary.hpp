@@ -1,8 +1,10 @@
 // HierarchicalVocabulary — role F (visual words): a trained DBoW2 vocabulary, a hierarchical k-means tree of
-// 256-bit ORB descriptors whose leaves are the words. Registered as "dbow2_vocabulary" (for the
-// VisualVocabulary interface).
+// binary descriptors (ORB's 256 bits, or any other length) whose leaves are the words. Registered as
+// "dbow2_vocabulary" (for the VisualVocabulary interface).
 //
-//   inputs:     FeatureSet with orb256 descriptors (extract, learn); a FeatureSet with words (bagOfWords).
+//   inputs:     FeatureSet with binary descriptors of the file's length (extract, learn); a FeatureSet with
+//               words (bagOfWords). descriptorRefusal() refuses a kind of another length at start-up: a
+//               vocabulary trained on one descriptor quantises no other.
 //   output:     the FeatureSet with `words` filled (the leaf reached by descending from the root, at each
 //               level to the child with the smallest Hamming distance, the first one on ties, as DBoW2
 //               does); the tf-idf bag of words: per word count x idf (the word's stored weight),
@@ -10,11 +12,12 @@
 //               cancels in the normalisation).
 //   parameters: file (required): the vocabulary, in either format users already have:
 //               - ORB-SLAM2's text ORBvoc.txt: a line `k L scoringType weightingType`, then one line per node
-//                 from node 1 on: `parentId isLeaf d0 ... d31 weight` (descriptor bytes in decimal); the
-//                 leaves are the words, numbered in order of appearance;
+//                 from node 1 on: `parentId isLeaf d0 ... d(B-1) weight` (the B descriptor bytes in decimal;
+//                 B = 32 for ORB, and the same on every line); the leaves are the words, numbered in order
+//                 of appearance;
 //               - DBoW2's OpenCV FileStorage YAML, optionally gzipped (.yml.gz):
 //                 vocabulary {k, L, scoringType, weightingType, nodes [{nodeId, parentId, weight,
-//                 descriptor}], words [{wordId, nodeId}]}.
+//                 descriptor (B bytes in decimal)}], words [{wordId, nodeId}]}.
 //               The format is told by content: gzip magic or a `%YAML` first line mean FileStorage, anything
 //               else is read as text.
 //
@@ -22,21 +25,22 @@
 // ORB vocabulary in use were built with, bowScore() is the L1 score, and reweighting a file built for
 // another scheme would silently change what its weights mean. Anything the tree needs to be well formed is
 // checked on loading and a broken file is refused with a std::runtime_error naming the file and the problem
-// (with the line for the text format): truncation, unparsable or out-of-range fields, a descriptor that is
-// not 32 bytes, a parent id that is not an earlier node or is a leaf, an inner node without children or with
-// more than k, a tree deeper than L, no words. Node ids must grow from parent to child and, in YAML, the word
-// ids must follow node order, as DBoW2 writes them; that makes save() reproduce the word ids of the file.
+// (with the line for the text format): truncation, unparsable or out-of-range fields, a descriptor whose
+// length differs from the first node's, a parent id that is not an earlier node or is a leaf, an inner node
+// without children or with more than k, a tree deeper than L, no words. Node ids must grow from parent to
+// child and, in YAML, the word ids must follow node order, as DBoW2 writes them; that makes save() reproduce
+// the word ids of the file.
 //
 // Immutable after construction: extract(), learn() and every const method may run from any number of
-// threads at once.
+// threads at once, and version() shares the vocabulary's tree instead of copying it.
 // Measured (Release, AMD EPYC, 2 shared cores; 1000 7-Scenes ORB descriptors): extract + bagOfWords
 // 0.15 ms with the shared k=9 L=3 vocabulary, 0.47 ms with a trained k=10 L=5 one (88.5k words) and 0.91 ms
 // with a trained k=10 L=6 one (278k words); loading that one's text file takes 0.6-0.7 s.
 #pragma once
 
-#include <array>
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -51,8 +55,8 @@ class Parameters;
 struct VocabularyNode {
   std::uint32_t parent = 0;
   bool leaf = false;
-  std::array<std::uint8_t, 32> descriptor{};
-  double weight = 0;  // the idf for a word, 0 for inner nodes
+  std::vector<std::uint8_t> descriptor;  // the same length in every node but the root (empty)
+  double weight = 0;                     // the idf for a word, 0 for inner nodes
 };
 
 class HierarchicalVocabulary : public VisualVocabulary {
@@ -66,22 +70,28 @@ class HierarchicalVocabulary : public VisualVocabulary {
   // std::runtime_error for a malformed tree, as loading does.
   HierarchicalVocabulary(int k, int levels, std::vector<VocabularyNode> nodes, std::string source);
 
-  // Reads only immutable state: safe from any number of threads.
+  // A binary kind whose rows are descriptorBytes() long; otherwise why not, naming the file.
+  std::string descriptorRefusal(const DescriptorKind& kind) const override;
+
+  // Reads only immutable state: safe from any number of threads. Throws std::invalid_argument for
+  // descriptors that are not binary rows of descriptorBytes().
   FeatureSet extract(const FeatureSet& features) override;
   // Only quantises: a trained vocabulary does not change.
   FeatureSet learn(const FeatureSet& features) override { return extract(features); }
   // Throws std::invalid_argument for a word id outside the vocabulary.
   BowVector bagOfWords(const FeatureSet& with_words) const override;
-  std::size_t wordCount() const override { return word_nodes_.size(); }
+  std::shared_ptr<const VocabularyVersion> version() override;
+  std::size_t wordCount() const override;
   std::string description() const override;
 
-  // The word of one 32-byte descriptor.
+  // The word of one descriptor of descriptorBytes() bytes.
   WordId quantise(const std::uint8_t* descriptor) const;
   double wordWeight(WordId word) const;
-  int branching() const { return k_; }
-  int levels() const { return levels_; }
-  std::size_t nodeCount() const { return nodes_.size(); }
-  const std::vector<VocabularyNode>& nodes() const { return nodes_; }
+  int branching() const;
+  int levels() const;
+  int descriptorBytes() const;  // of every node's descriptor: the length the vocabulary quantises
+  std::size_t nodeCount() const { return nodes().size(); }
+  const std::vector<VocabularyNode>& nodes() const;
 
   // Writes ORB-SLAM2's text format (nodes in id order, so the words keep their ids); throws
   // std::runtime_error naming the file when it cannot be written.
@@ -89,25 +99,16 @@ class HierarchicalVocabulary : public VisualVocabulary {
 
   static void registerWith(ComponentRegistry& registry);
 
-  // What the file readers (in the .cpp) produce and the constructors check; opaque here.
+  // What the file readers (in the .cpp) produce and the constructors check, and the checked tree with its
+  // search layout, shared with the versions handed out; opaque here.
   struct LoadedTree;
+  struct Tree;
 
  private:
-  using Bits = std::array<std::uint64_t, 4>;
   explicit HierarchicalVocabulary(LoadedTree&& tree);
 
-  std::string source_;
-  int k_ = 0;
-  int levels_ = 0;
-  std::vector<VocabularyNode> nodes_;
-  // Search layout: node n's children are child_index_[child_begin_[n] .. child_begin_[n + 1]), their
-  // descriptors bits_[...] in the same order, so a descent reads each level's candidates contiguously.
-  std::vector<std::uint32_t> child_begin_;
-  std::vector<std::uint32_t> child_index_;
-  std::vector<Bits> child_bits_;
-  std::vector<std::uint32_t> node_word_;  // word of a leaf node
-  std::vector<std::uint32_t> word_nodes_;
-  std::vector<double> word_weight_;
+  std::shared_ptr<const Tree> tree_;
+  std::shared_ptr<const VocabularyVersion> version_;
 };
 
 }  // namespace modslam

@@ -1,36 +1,60 @@
 #include "components/place_recognition/incremental_vocabulary.hpp"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
-#include <cstring>
-#include <mutex>
 #include <random>
 #include <stdexcept>
 
-#include "components/features/orb_descriptor.hpp"
 #include "core/composition/component_registry.hpp"
 #include "core/composition/parameters.hpp"
+#include "core/entities/descriptor.hpp"
 
 namespace modslam {
 
+struct IncrementalVocabulary::Node {
+  std::vector<std::uint8_t> centroid;
+  std::vector<std::uint32_t> children;    // internal node: child node ids (empty for a leaf)
+  std::vector<std::uint32_t> words;       // leaf: word ids
+  std::vector<std::uint8_t> descriptors;  // leaf: their descriptors, `bytes` each, in the same order
+};
+
+struct IncrementalVocabulary::Words {
+  std::optional<DescriptorKind> kind;  // fixed by the first feature set learnt
+  int bytes = 0;
+  int new_word_bits = 0;  // new_word_distance in bits of `kind`
+  std::vector<std::shared_ptr<const Node>> nodes{std::make_shared<const Node>()};  // [0]: the root
+  std::vector<std::uint32_t> document_frequency;  // one per word: the learnt feature sets holding it
+  std::uint64_t documents = 0;
+};
+
 namespace {
 
-using Bits = std::array<std::uint64_t, 4>;
+using Node = IncrementalVocabulary::Node;
+using Words = IncrementalVocabulary::Words;
 
+constexpr std::uint32_t kNone = 0xffffffffu;
 constexpr int kLloydIterations = 5;
 
-int distance(const Bits& a, const Bits& b) {
-  return std::popcount(a[0] ^ b[0]) + std::popcount(a[1] ^ b[1]) + std::popcount(a[2] ^ b[2]) +
-         std::popcount(a[3] ^ b[3]);
-}
+struct Queued {
+  int distance;  // from the query to the node's centroid
+  std::uint32_t node;
+};
+
+// A leaf's (or split's) descriptors as rows of `bytes` bytes.
+struct Rows {
+  const std::vector<std::uint8_t>& data;
+  int bytes;
+  std::size_t size() const { return data.size() / std::size_t(bytes); }
+  const std::uint8_t* operator[](std::size_t i) const { return data.data() + i * std::size_t(bytes); }
+};
 
 // Index of the nearest of `centres` (ties: the smaller index).
-std::size_t nearestCentre(const Bits& bits, const std::vector<Bits>& centres) {
+std::size_t nearestCentre(const std::uint8_t* descriptor,
+                          const std::vector<std::vector<std::uint8_t>>& centres, int bytes) {
   std::size_t best = 0;
-  int best_distance = distance(bits, centres[0]);
+  int best_distance = hammingDistance(descriptor, centres[0].data(), bytes);
   for (std::size_t c = 1; c < centres.size(); ++c) {
-    const int d = distance(bits, centres[c]);
+    const int d = hammingDistance(descriptor, centres[c].data(), bytes);
     if (d < best_distance) {
       best_distance = d;
       best = c;
@@ -39,25 +63,28 @@ std::size_t nearestCentre(const Bits& bits, const std::vector<Bits>& centres) {
   return best;
 }
 
-// Bitwise majority of `members` (ties: 0).
-Bits median(const std::vector<Bits>& bits, const std::vector<std::size_t>& members) {
-  std::array<int, 256> ones{};
+// Bitwise majority of `members` (ties: 0); padding bits are 0 in every row, so they stay 0.
+std::vector<std::uint8_t> median(const Rows& rows, const std::vector<std::size_t>& members) {
+  std::vector<int> ones(std::size_t(rows.bytes) * 8, 0);
   for (const std::size_t m : members)
-    for (int b = 0; b < 256; ++b)
-      ones[b] += static_cast<int>((bits[m][b / 64] >> (b % 64)) & 1u);
-  Bits out{};
-  for (int b = 0; b < 256; ++b)
-    if (2 * ones[b] > static_cast<int>(members.size())) out[b / 64] |= std::uint64_t{1} << (b % 64);
+    for (std::size_t b = 0; b < ones.size(); ++b)
+      ones[b] += (rows[m][b / 8] >> (b % 8)) & 1u;
+  std::vector<std::uint8_t> out(std::size_t(rows.bytes), 0);
+  for (std::size_t b = 0; b < ones.size(); ++b)
+    if (2 * ones[b] > static_cast<int>(members.size())) out[b / 8] |= std::uint8_t(1u << (b % 8));
   return out;
 }
 
-// k-means++ seeds: distinct descriptors of `bits`, each drawn with a probability proportional to its squared
+// k-means++ seeds: distinct descriptors of `rows`, each drawn with a probability proportional to its squared
 // distance to the nearest seed so far. Fewer than k when fewer distinct descriptors exist.
-std::vector<Bits> seeds(const std::vector<Bits>& bits, int k, std::mt19937& rng) {
-  std::vector<Bits> out{bits[rng() % bits.size()]};
-  std::vector<std::uint64_t> weight(bits.size());
-  for (std::size_t i = 0; i < bits.size(); ++i)
-    weight[i] = static_cast<std::uint64_t>(distance(bits[i], out[0]) * distance(bits[i], out[0]));
+std::vector<std::vector<std::uint8_t>> seeds(const Rows& rows, int k, std::mt19937& rng) {
+  const auto row = [&](std::size_t i) { return std::vector<std::uint8_t>(rows[i], rows[i] + rows.bytes); };
+  std::vector<std::vector<std::uint8_t>> out{row(rng() % rows.size())};
+  std::vector<std::uint64_t> weight(rows.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const int d = hammingDistance(rows[i], out[0].data(), rows.bytes);
+    weight[i] = static_cast<std::uint64_t>(d * d);
+  }
   while (static_cast<int>(out.size()) < k) {
     std::uint64_t total = 0;
     for (const std::uint64_t w : weight)
@@ -67,9 +94,9 @@ std::vector<Bits> seeds(const std::vector<Bits>& bits, int k, std::mt19937& rng)
     std::size_t chosen = 0;
     while (pick >= weight[chosen])  // stops at a weight > pick, so never at a seed already taken
       pick -= weight[chosen++];
-    out.push_back(bits[chosen]);
-    for (std::size_t i = 0; i < bits.size(); ++i) {
-      const int d = distance(bits[i], out.back());
+    out.push_back(row(chosen));
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      const int d = hammingDistance(rows[i], out.back().data(), rows.bytes);
       weight[i] = std::min(weight[i], static_cast<std::uint64_t>(d * d));
     }
   }
@@ -78,7 +105,7 @@ std::vector<Bits> seeds(const std::vector<Bits>& bits, int k, std::mt19937& rng)
 
 IncrementalVocabulary::Options readOptions(Parameters& p) {
   const IncrementalVocabulary::Options defaults;
-  return IncrementalVocabulary::Options{p.get<int>("new_word_distance", defaults.new_word_distance),
+  return IncrementalVocabulary::Options{p.get<double>("new_word_distance", defaults.new_word_distance),
                                         p.get<int>("branching", defaults.branching),
                                         p.get<int>("leaf_size", defaults.leaf_size),
                                         p.get<int>("max_checks", defaults.max_checks)};
@@ -86,16 +113,126 @@ IncrementalVocabulary::Options readOptions(Parameters& p) {
 
 // The key of the first invalid option and what it must be, or an empty key.
 std::pair<std::string, std::string> invalidOption(const IncrementalVocabulary::Options& o) {
-  if (o.new_word_distance < 0 || o.new_word_distance > 255) return {"new_word_distance", "be in [0, 255]"};
+  if (!(o.new_word_distance > 0 && o.new_word_distance <= 1))
+    return {"new_word_distance", "be a fraction of the descriptor bits in (0, 1]"};
   if (o.branching < 2 || o.branching > 64) return {"branching", "be in [2, 64]"};
   if (o.leaf_size < o.branching) return {"leaf_size", "be at least branching"};
   if (o.max_checks < 1) return {"max_checks", "be at least 1"};
   return {};
 }
 
+// Descriptors `words` can quantise: binary, one row per keypoint, of the kind learnt (any before that).
+void checkInput(const Words& words, const FeatureSet& features) {
+  const DescriptorKind& kind = features.descriptor_kind;
+  if (const std::string refusal = binaryDescriptorRefusal("incremental_vocabulary", kind); !refusal.empty())
+    throw std::invalid_argument(refusal);
+  if (words.kind && kind != *words.kind)
+    throw std::invalid_argument("incremental_vocabulary: descriptors are " + describe(kind) +
+                                ", the vocabulary's words are " + describe(*words.kind));
+  const cv::Mat& d = features.descriptors;
+  if (d.rows != static_cast<int>(features.size()) ||
+      (d.rows > 0 && (d.type() != CV_8UC1 || d.cols != kind.bytes())))
+    throw std::invalid_argument("incremental_vocabulary: expected one " + std::to_string(kind.bytes()) +
+                                "-byte CV_8UC1 descriptor row per keypoint");
+}
+
+// Nearest word within new_word_bits (kNone if none found). `queue` is scratch.
+std::uint32_t nearest(const Words& words, int max_checks, const std::uint8_t* query,
+                      std::vector<Queued>& queue) {
+  const auto later = [](const Queued& a, const Queued& b) {
+    return a.distance != b.distance ? a.distance > b.distance : a.node > b.node;
+  };
+  const int bytes = words.bytes;
+  std::uint32_t best = kNone;
+  int best_distance = words.new_word_bits + 1;
+  int checks = 0;
+  queue.clear();
+  std::uint32_t node = 0;
+  for (;;) {
+    // Descend from `node` to a leaf along the nearest centroids (ties: the first child), queuing the others.
+    while (!words.nodes[node]->children.empty()) {
+      const std::vector<std::uint32_t>& children = words.nodes[node]->children;
+      std::uint32_t next = children[0];
+      int next_distance = hammingDistance(query, words.nodes[next]->centroid.data(), bytes);
+      for (std::size_t c = 1; c < children.size(); ++c) {
+        int d = hammingDistance(query, words.nodes[children[c]]->centroid.data(), bytes);
+        std::uint32_t other = children[c];
+        if (d < next_distance) {
+          std::swap(d, next_distance);
+          std::swap(other, next);
+        }
+        queue.push_back({d, other});
+        std::push_heap(queue.begin(), queue.end(), later);
+      }
+      node = next;
+    }
+    const Node& leaf = *words.nodes[node];
+    const Rows rows{leaf.descriptors, bytes};
+    for (std::size_t i = 0; i < leaf.words.size(); ++i) {
+      const int d = hammingDistance(query, rows[i], bytes);
+      if (d < best_distance || (d == best_distance && leaf.words[i] < best)) {
+        best_distance = d;
+        best = leaf.words[i];
+      }
+    }
+    checks += static_cast<int>(leaf.words.size());
+    // Words are distinct, so nothing beats distance 0.
+    if (queue.empty() || checks >= max_checks || best_distance == 0) return best;
+    std::pop_heap(queue.begin(), queue.end(), later);
+    node = queue.back().node;
+    queue.pop_back();
+  }
+}
+
+FeatureSet quantise(const Words& words, int max_checks, const FeatureSet& features) {
+  checkInput(words, features);
+  FeatureSet out = features;
+  out.words.assign(features.size(), WordId());
+  if (!words.kind) return out;  // nothing learnt: no words
+  std::vector<Queued> queue;
+  for (int i = 0; i < features.descriptors.rows; ++i) {
+    const std::uint32_t w = nearest(words, max_checks, features.descriptors.ptr<std::uint8_t>(i), queue);
+    if (w != kNone) out.words[i] = WordId(w);
+  }
+  return out;
+}
+
+BowVector bag(const Words& vocabulary, const FeatureSet& with_words) {
+  std::vector<std::uint32_t> words;
+  words.reserve(with_words.words.size());
+  const std::size_t count = vocabulary.document_frequency.size();
+  for (const WordId w : with_words.words) {
+    if (!w.valid()) continue;
+    if (w.value >= count)
+      throw std::invalid_argument("incremental_vocabulary: word " + std::to_string(w.value) +
+                                  " is unknown (" + std::to_string(count) + " words)");
+    words.push_back(static_cast<std::uint32_t>(w.value));
+  }
+  // Every word has n_w >= 1: learn() creates it and counts its set before a version can see it.
+  return tfIdfBag(std::move(words), [&](std::uint32_t w) {
+    return std::log(double(vocabulary.documents) / vocabulary.document_frequency[w]);
+  });
+}
+
+// An immutable copy of the words at one time: shares the index nodes, owns the document frequencies.
+class IncrementalVersion : public VocabularyVersion {
+ public:
+  IncrementalVersion(const Words& words, int max_checks) : words_(words), max_checks_(max_checks) {}
+  FeatureSet quantise(const FeatureSet& features) const override {
+    return modslam::quantise(words_, max_checks_, features);
+  }
+  BowVector bagOfWords(const FeatureSet& with_words) const override { return bag(words_, with_words); }
+  std::size_t wordCount() const override { return words_.document_frequency.size(); }
+
+ private:
+  const Words words_;
+  const int max_checks_;
+};
+
 }  // namespace
 
-IncrementalVocabulary::IncrementalVocabulary(const Options& options) : options_(options), nodes_(1) {
+IncrementalVocabulary::IncrementalVocabulary(const Options& options)
+    : options_(options), words_(std::make_unique<Words>()), owned_(1) {
   if (const auto [key, rule] = invalidOption(options_); !key.empty())
     throw ConfigError("incremental_vocabulary." + key + ": must " + rule);
 }
@@ -108,70 +245,38 @@ IncrementalVocabulary::IncrementalVocabulary(Parameters& parameters)
         return options;
       }()) {}
 
-void IncrementalVocabulary::checkInput(const FeatureSet& features) const {
-  if (features.descriptor_kind != kOrbDescriptorKind)
-    throw std::invalid_argument("incremental_vocabulary: descriptors are '" + features.descriptor_kind.name +
-                                "', expected '" + kOrbDescriptorKind.name + "'");
-  const cv::Mat& d = features.descriptors;
-  if (d.rows != static_cast<int>(features.size()) ||
-      (d.rows > 0 && (d.type() != CV_8UC1 || d.cols != kOrbDescriptorBytes)))
-    throw std::invalid_argument(
-        "incremental_vocabulary: expected one 32-byte CV_8UC1 descriptor row per keypoint");
+IncrementalVocabulary::~IncrementalVocabulary() = default;
+
+std::string IncrementalVocabulary::descriptorRefusal(const DescriptorKind& kind) const {
+  return binaryDescriptorRefusal("incremental_vocabulary", kind);
 }
 
-std::uint32_t IncrementalVocabulary::nearest(const Bits& query, std::vector<Queued>& queue) const {
-  const auto later = [](const Queued& a, const Queued& b) {
-    return a.distance != b.distance ? a.distance > b.distance : a.node > b.node;
-  };
-  std::uint32_t best = kNone;
-  int best_distance = options_.new_word_distance + 1;
-  int checks = 0;
-  queue.clear();
-  std::uint32_t node = 0;
-  for (;;) {
-    // Descend from `node` to a leaf along the nearest centroids (ties: the first child), queuing the others.
-    while (!nodes_[node].children.empty()) {
-      const std::vector<std::uint32_t>& children = nodes_[node].children;
-      std::uint32_t next = children[0];
-      int next_distance = distance(query, nodes_[next].centroid);
-      for (std::size_t c = 1; c < children.size(); ++c) {
-        int d = distance(query, nodes_[children[c]].centroid);
-        std::uint32_t other = children[c];
-        if (d < next_distance) {
-          std::swap(d, next_distance);
-          std::swap(other, next);
-        }
-        queue.push_back({d, other});
-        std::push_heap(queue.begin(), queue.end(), later);
-      }
-      node = next;
-    }
-    const Node& leaf = nodes_[node];
-    for (std::size_t i = 0; i < leaf.words.size(); ++i) {
-      const int d = distance(query, leaf.bits[i]);
-      if (d < best_distance || (d == best_distance && leaf.words[i] < best)) {
-        best_distance = d;
-        best = leaf.words[i];
-      }
-    }
-    checks += static_cast<int>(leaf.words.size());
-    // Words are distinct, so nothing beats distance 0.
-    if (queue.empty() || checks >= options_.max_checks || best_distance == 0) return best;
-    std::pop_heap(queue.begin(), queue.end(), later);
-    node = queue.back().node;
-    queue.pop_back();
+IncrementalVocabulary::Node& IncrementalVocabulary::writableNode(std::uint32_t id) {
+  if (!owned_[id]) {
+    owned_[id] = std::make_shared<Node>(*words_->nodes[id]);
+    words_->nodes[id] = owned_[id];
   }
+  return *owned_[id];
 }
 
-void IncrementalVocabulary::insert(const Bits& word) {
-  const auto id = static_cast<std::uint32_t>(document_frequency_.size());
-  document_frequency_.push_back(0);
+void IncrementalVocabulary::fixKind(const FeatureSet& features) {
+  if (words_->kind) return;
+  words_->kind = features.descriptor_kind;
+  words_->bytes = features.descriptor_kind.bytes();
+  words_->new_word_bits = distanceInBits(options_.new_word_distance, features.descriptor_kind);
+}
+
+void IncrementalVocabulary::insert(const std::uint8_t* descriptor) {
+  const int bytes = words_->bytes;
+  const auto id = static_cast<std::uint32_t>(words_->document_frequency.size());
+  words_->document_frequency.push_back(0);
   std::uint32_t node = 0;
-  while (!nodes_[node].children.empty()) {
-    std::uint32_t next = nodes_[node].children[0];
-    int next_distance = distance(word, nodes_[next].centroid);
-    for (const std::uint32_t child : nodes_[node].children) {
-      const int d = distance(word, nodes_[child].centroid);
+  while (!words_->nodes[node]->children.empty()) {
+    const std::vector<std::uint32_t>& children = words_->nodes[node]->children;
+    std::uint32_t next = children[0];
+    int next_distance = hammingDistance(descriptor, words_->nodes[next]->centroid.data(), bytes);
+    for (const std::uint32_t child : children) {
+      const int d = hammingDistance(descriptor, words_->nodes[child]->centroid.data(), bytes);
       if (d < next_distance) {
         next = child;
         next_distance = d;
@@ -179,28 +284,31 @@ void IncrementalVocabulary::insert(const Bits& word) {
     }
     node = next;
   }
-  nodes_[node].words.push_back(id);
-  nodes_[node].bits.push_back(word);
-  if (nodes_[node].words.size() > static_cast<std::size_t>(options_.leaf_size)) split(node);
+  Node& leaf = writableNode(node);
+  leaf.words.push_back(id);
+  leaf.descriptors.insert(leaf.descriptors.end(), descriptor, descriptor + bytes);
+  if (leaf.words.size() > static_cast<std::size_t>(options_.leaf_size)) split(node);
 }
 
 void IncrementalVocabulary::split(std::uint32_t leaf) {
-  const std::vector<Bits>& bits = nodes_[leaf].bits;
+  Node& parent = writableNode(leaf);
+  const int bytes = words_->bytes;
+  const Rows rows{parent.descriptors, bytes};
   std::mt19937 rng(leaf);
-  std::vector<Bits> centres = seeds(bits, options_.branching, rng);
-  if (centres.size() < 2) return;  // identical descriptors only (new_word_distance 0): keep one leaf
+  std::vector<std::vector<std::uint8_t>> centres = seeds(rows, options_.branching, rng);
+  if (centres.size() < 2) return;  // identical descriptors only: keep one leaf
   std::vector<std::vector<std::size_t>> members(centres.size());
   const auto assign = [&] {
     for (auto& m : members)
       m.clear();
-    for (std::size_t i = 0; i < bits.size(); ++i)
-      members[nearestCentre(bits[i], centres)].push_back(i);
+    for (std::size_t i = 0; i < rows.size(); ++i)
+      members[nearestCentre(rows[i], centres, bytes)].push_back(i);
   };
-  const std::vector<Bits> seeded = centres;
+  const auto seeded = centres;
   for (int iteration = 0; iteration < kLloydIterations; ++iteration) {
     assign();
     for (std::size_t c = 0; c < centres.size(); ++c)
-      if (!members[c].empty()) centres[c] = median(bits, members[c]);
+      if (!members[c].empty()) centres[c] = median(rows, members[c]);
   }
   assign();
   // Distinct seeds each attract at least themselves, so falling back to them always splits the leaf.
@@ -209,57 +317,46 @@ void IncrementalVocabulary::split(std::uint32_t leaf) {
     assign();
   }
   // Empty clusters are nobody's nearest centroid: leaving them out changes no word's path.
-  std::vector<Node> children;
+  std::vector<std::shared_ptr<Node>> children;
   for (std::size_t c = 0; c < centres.size(); ++c) {
     if (members[c].empty()) continue;
-    Node child;
-    child.centroid = centres[c];
+    auto child = std::make_shared<Node>();
+    child->centroid = centres[c];
     for (const std::size_t i : members[c]) {
-      child.words.push_back(nodes_[leaf].words[i]);
-      child.bits.push_back(bits[i]);
+      child->words.push_back(parent.words[i]);
+      child->descriptors.insert(child->descriptors.end(), rows[i], rows[i] + bytes);
     }
     children.push_back(std::move(child));
   }
-  Node& parent = nodes_[leaf];
   parent.words.clear();
   parent.words.shrink_to_fit();
-  parent.bits.clear();
-  parent.bits.shrink_to_fit();
-  for (Node& child : children) {
-    nodes_[leaf].children.push_back(static_cast<std::uint32_t>(nodes_.size()));
-    nodes_.push_back(std::move(child));
+  parent.descriptors.clear();
+  parent.descriptors.shrink_to_fit();
+  for (std::shared_ptr<Node>& child : children) {
+    parent.children.push_back(static_cast<std::uint32_t>(words_->nodes.size()));
+    words_->nodes.push_back(child);
+    owned_.push_back(std::move(child));
   }
 }
 
 FeatureSet IncrementalVocabulary::extract(const FeatureSet& features) {
-  checkInput(features);
-  FeatureSet out = features;
-  out.words.assign(features.size(), WordId());
-  std::vector<Queued> queue;
-  std::shared_lock lock(mutex_);
-  for (int i = 0; i < features.descriptors.rows; ++i) {
-    Bits query;
-    std::memcpy(query.data(), features.descriptors.ptr<std::uint8_t>(i), kOrbDescriptorBytes);
-    const std::uint32_t w = nearest(query, queue);
-    if (w != kNone) out.words[i] = WordId(w);
-  }
-  return out;
+  return quantise(*words_, options_.max_checks, features);
 }
 
 FeatureSet IncrementalVocabulary::learn(const FeatureSet& features) {
-  checkInput(features);
+  checkInput(*words_, features);
+  fixKind(features);
+  published_.reset();
   FeatureSet out = features;
   out.words.resize(features.size());
   std::vector<std::uint32_t> seen(features.size());
   std::vector<Queued> queue;
-  std::unique_lock lock(mutex_);
   for (int i = 0; i < features.descriptors.rows; ++i) {
-    Bits query;
-    std::memcpy(query.data(), features.descriptors.ptr<std::uint8_t>(i), kOrbDescriptorBytes);
-    std::uint32_t w = nearest(query, queue);
+    const std::uint8_t* descriptor = features.descriptors.ptr<std::uint8_t>(i);
+    std::uint32_t w = nearest(*words_, options_.max_checks, descriptor, queue);
     if (w == kNone) {
-      w = static_cast<std::uint32_t>(document_frequency_.size());
-      insert(query);
+      w = static_cast<std::uint32_t>(words_->document_frequency.size());
+      insert(descriptor);
     }
     out.words[i] = WordId(w);
     seen[i] = w;
@@ -267,58 +364,55 @@ FeatureSet IncrementalVocabulary::learn(const FeatureSet& features) {
   std::sort(seen.begin(), seen.end());
   seen.erase(std::unique(seen.begin(), seen.end()), seen.end());
   for (const std::uint32_t w : seen)
-    ++document_frequency_[w];
-  ++documents_;
+    ++words_->document_frequency[w];
+  ++words_->documents;
   return out;
 }
 
 BowVector IncrementalVocabulary::bagOfWords(const FeatureSet& with_words) const {
-  std::shared_lock lock(mutex_);
-  std::vector<std::uint32_t> words;
-  words.reserve(with_words.words.size());
-  for (const WordId w : with_words.words) {
-    if (!w.valid()) continue;
-    if (w.value >= document_frequency_.size())
-      throw std::invalid_argument("incremental_vocabulary: word " + std::to_string(w.value) +
-                                  " is unknown (" + std::to_string(document_frequency_.size()) + " words)");
-    words.push_back(static_cast<std::uint32_t>(w.value));
+  return bag(*words_, with_words);
+}
+
+std::shared_ptr<const VocabularyVersion> IncrementalVocabulary::version() {
+  if (!published_) {
+    published_ = std::make_shared<const IncrementalVersion>(*words_, options_.max_checks);
+    // The version shares every node now: the next change to one copies it first.
+    std::fill(owned_.begin(), owned_.end(), nullptr);
   }
-  // Every word has n_w >= 1: learn() creates it and counts its set before releasing the lock.
-  return tfIdfBag(std::move(words),
-                  [&](std::uint32_t w) { return std::log(double(documents_) / document_frequency_[w]); });
+  return published_;
 }
 
 double IncrementalVocabulary::idf(WordId word) const {
-  std::shared_lock lock(mutex_);
-  if (!word.valid() || word.value >= document_frequency_.size())
+  if (!word.valid() || word.value >= words_->document_frequency.size())
     throw std::invalid_argument("incremental_vocabulary: word " + std::to_string(word.value) + " is unknown");
-  return std::log(double(documents_) / document_frequency_[word.value]);
+  return std::log(double(words_->documents) / words_->document_frequency[word.value]);
 }
 
 std::size_t IncrementalVocabulary::wordCount() const {
-  std::shared_lock lock(mutex_);
-  return document_frequency_.size();
+  return words_->document_frequency.size();
 }
 
 std::size_t IncrementalVocabulary::documentCount() const {
-  std::shared_lock lock(mutex_);
-  return documents_;
+  return words_->documents;
 }
 
 std::string IncrementalVocabulary::description() const {
-  std::shared_lock lock(mutex_);
-  return "incremental_vocabulary: " + std::to_string(document_frequency_.size()) + " words from " +
-         std::to_string(documents_) + " feature sets, new_word_distance " +
-         std::to_string(options_.new_word_distance) + ", tree of " + std::to_string(nodes_.size()) +
-         " nodes (branching " + std::to_string(options_.branching) + ", leaf_size " +
-         std::to_string(options_.leaf_size) + "), " + std::to_string(options_.max_checks) +
+  const std::string distance =
+      words_->kind ? std::to_string(words_->new_word_bits) + " of " + describe(*words_->kind)
+                   : std::to_string(options_.new_word_distance) + " of the bits (no kind learnt yet)";
+  return "incremental_vocabulary: " + std::to_string(words_->document_frequency.size()) + " words from " +
+         std::to_string(words_->documents) + " feature sets, new_word_distance " + distance + ", tree of " +
+         std::to_string(words_->nodes.size()) + " nodes (branching " + std::to_string(options_.branching) +
+         ", leaf_size " + std::to_string(options_.leaf_size) + "), " + std::to_string(options_.max_checks) +
          " checks per query";
 }
 
 void IncrementalVocabulary::registerWith(ComponentRegistry& registry) {
   registry.add<VisualVocabulary, IncrementalVocabulary>(
       "incremental_vocabulary",
-      "F (visual words): vocabulary grown from the keyframes (RTAB-Map-like, no file), tf-idf, L1 score");
+      "F (visual words): vocabulary grown from the keyframes (RTAB-Map-like, no file, any binary "
+      "descriptor), "
+      "tf-idf, L1 score");
 }
 
 }  // namespace modslam

@@ -1,15 +1,20 @@
-// IncrementalVocabulary — role F (visual words): a flat vocabulary of ORB words that grows from the keyframes
-// it learns, as RTAB-Map's does; it needs no trained file, so it is the composition's default.
+// IncrementalVocabulary — role F (visual words): a flat vocabulary of binary words that grows from the
+// keyframes it learns, as RTAB-Map's does; it needs no trained file, so it is the composition's default.
 // Registered as "incremental_vocabulary" (for the VisualVocabulary interface).
 //
-//   inputs:     FeatureSet with orb256 descriptors (extract, learn); a FeatureSet with words (bagOfWords).
+//   inputs:     FeatureSet with binary descriptors of any length (extract, learn); the first feature set
+//               learnt fixes the kind, and feature sets of another kind are refused from then on; a
+//               FeatureSet with words (bagOfWords).
 //   output:     the FeatureSet with `words` filled: each descriptor's nearest word found within
 //               new_word_distance, else an invalid WordId (extract) or a new word whose descriptor is that
 //               descriptor (learn); the tf-idf bag of words (count x idf, L1-normalised, sorted by word;
 //               invalid words and words of idf 0 are left out).
-//   parameters: new_word_distance (50 of 256 bits): a descriptor farther than this from every word makes
-//               a new word. 50 is ORB-SLAM2's TH_LOW, the distance it accepts for two observations of the
-//               same point: a new view of a known point then finds that point's word, while unrelated ORB
+//   parameters: new_word_distance (0.195, a fraction of the descriptor's bits, in (0, 1]): a descriptor
+//               more than round(new_word_distance x bits) + 1 bits from every word makes a new word (the + 1:
+//               the search's bound is inclusive, as it was when 50 was chosen for ORB). A fraction,
+//               so that one composition carries over between descriptor kinds: 0.195 gives exactly 50 of
+//               ORB's 256 bits, ORB-SLAM2's TH_LOW, the distance it accepts for two observations of the same
+//               point: a new view of a known point then finds that point's word, while unrelated ORB
 //               descriptors (typically 80-128 bits apart) do not merge. Larger values merge distinct
 //               points into one word (less discriminative bags), smaller ones create a new word on every
 //               view change, so a revisited place shares few words with its first visit.
@@ -49,9 +54,11 @@
 // max_checks to trade time for recall (figures below). Ties between words at the same distance go to the
 // smaller word id among the words compared.
 //
-// Thread safety (as VisualVocabulary requires): a std::shared_mutex; learn() holds it exclusively for the
-// whole feature set (its later descriptors see the words its earlier ones created), every other method
-// shares it.
+// Versions (as VisualVocabulary requires): learn() is for one writer thread and no other method may run
+// during it; version() hands out an immutable copy of the words as they are, which any thread may read.
+// The copy shares every index node the writer has not touched since the previous version (nodes are
+// copied on write, about a few hundred leaves per learnt keyframe) and copies the document frequencies
+// (4 bytes per word), so publishing one per keyframe costs far less than learning it.
 //
 // Measured (Release, AMD EPYC, 2 cores shared with other work; 7-Scenes ORB features, orb_extractor 1000
 // features, 8 levels, scale 1.2, FAST 20/7, every third of 1000 frames as a keyframe; defaults; recall
@@ -72,9 +79,9 @@
 // The multi-index hashing index this replaces took 15 ms at 24k words and 100 ms at 58k on the same data.
 #pragma once
 
-#include <array>
 #include <cstdint>
-#include <shared_mutex>
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -88,23 +95,28 @@ class Parameters;
 class IncrementalVocabulary : public VisualVocabulary {
  public:
   struct Options {
-    int new_word_distance = 50;
-    int branching = 16;    // children of a split leaf
-    int leaf_size = 128;   // a leaf holding more words is split
-    int max_checks = 256;  // words compared per query (at least)
+    double new_word_distance = 0.195;  // fraction of the descriptor's bits
+    int branching = 16;                // children of a split leaf
+    int leaf_size = 128;               // a leaf holding more words is split
+    int max_checks = 256;              // words compared per query (at least)
   };
-  // Both throw ConfigError naming the key for new_word_distance outside [0, 255], branching outside
+  // Both throw ConfigError naming the key for new_word_distance outside (0, 1], branching outside
   // [2, 64], leaf_size below branching, max_checks below 1.
   explicit IncrementalVocabulary(const Options& options);
   explicit IncrementalVocabulary(Parameters& parameters);
+  ~IncrementalVocabulary() override;
+
+  // Any binary kind: the vocabulary takes the length of the first feature set it learns.
+  std::string descriptorRefusal(const DescriptorKind& kind) const override;
 
   // Nearest word found within new_word_distance per descriptor, invalid where there is none; no growth.
-  // Throws std::invalid_argument for descriptors that are not orb256.
+  // Throws std::invalid_argument for descriptors that are not binary or not of the kind learnt.
   FeatureSet extract(const FeatureSet& features) override;
   // Grows the vocabulary from `features` (new words, document frequencies), then returns their words.
   FeatureSet learn(const FeatureSet& features) override;
   // Throws std::invalid_argument for a (valid) word id the vocabulary does not have.
   BowVector bagOfWords(const FeatureSet& with_words) const override;
+  std::shared_ptr<const VocabularyVersion> version() override;
   std::size_t wordCount() const override;
   std::string description() const override;
 
@@ -115,32 +127,22 @@ class IncrementalVocabulary : public VisualVocabulary {
 
   static void registerWith(ComponentRegistry& registry);
 
+  // A leaf or internal node of the index, and the words of one version (opaque here, in the .cpp).
+  struct Node;
+  struct Words;
+
  private:
-  using Bits = std::array<std::uint64_t, 4>;
-  static constexpr std::uint32_t kNone = 0xffffffffu;
-
-  struct Node {
-    Bits centroid{};
-    std::vector<std::uint32_t> children;  // internal node: child node ids (empty for a leaf)
-    std::vector<std::uint32_t> words;     // leaf: word ids
-    std::vector<Bits> bits;               // leaf: their descriptors, in the same order
-  };
-  struct Queued {
-    int distance;  // from the query to the node's centroid
-    std::uint32_t node;
-  };
-
-  void checkInput(const FeatureSet& features) const;
-  // Nearest word within new_word_distance (kNone if none found); caller holds the mutex. `queue` is scratch.
-  std::uint32_t nearest(const Bits& query, std::vector<Queued>& queue) const;
-  void insert(const Bits& word);
+  // The writer's node `id`, copied first if a published version shares it.
+  Node& writableNode(std::uint32_t id);
+  void fixKind(const FeatureSet& features);
+  void insert(const std::uint8_t* descriptor);
   void split(std::uint32_t leaf);
 
   Options options_;
-  mutable std::shared_mutex mutex_;
-  std::vector<std::uint32_t> document_frequency_;  // one per word: the word count
-  std::uint64_t documents_ = 0;
-  std::vector<Node> nodes_;  // nodes_[0] is the root (a leaf until the first split)
+  std::unique_ptr<Words> words_;
+  // Per node: the writer's own copy, shared with no version (null when a version shares the node).
+  std::vector<std::shared_ptr<Node>> owned_;
+  std::shared_ptr<const VocabularyVersion> published_;  // the last version handed out, while still current
 };
 
 }  // namespace modslam

@@ -1,15 +1,17 @@
-// The interface of role F's visual-word components: quantise ORB descriptors into the words of a vocabulary
-// and weigh a keyframe's words into a bag-of-words vector. Two kinds sit behind it: a trained hierarchical
-// vocabulary loaded from a file (DBoW2 / ORB-SLAM2 formats) and an incremental one that grows from the
-// keyframes it is shown (RTAB-Map's approach; needs no file). Place recognition (the keyframe database, loop
-// detection, relocalisation) only sees this interface.
+// The interface of role F's visual-word components: quantise binary descriptors into the words of a
+// vocabulary and weigh a keyframe's words into a bag-of-words vector. Two kinds sit behind it: a trained
+// hierarchical vocabulary loaded from a file (DBoW2 / ORB-SLAM2 formats) and an incremental one that grows
+// from the keyframes it is shown (RTAB-Map's approach; needs no file). Place recognition (the keyframe
+// database, loop detection, relocalisation) only sees this interface.
 //
-// Thread safety: every const method may run concurrently with each other and with learn() (the loop-closing
-// thread learns, the tracking thread quantises a lost frame for relocalisation).
+// Threads: a vocabulary belongs to one thread group (loop closing), which alone calls its methods. Another
+// group (tracking, relocalising a lost frame) reads only VocabularyVersions the owner has published: each is
+// immutable, so any number of threads may read it while the owner goes on learning.
 #pragma once
 
 #include <cstddef>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -19,10 +21,22 @@
 
 namespace modslam {
 
+// The words of a vocabulary as of one time, immutable: quantise() and bagOfWords() give what the vocabulary
+// gave when the version was taken, however much it has learnt since; word ids mean the same in every version.
+class VocabularyVersion {
+ public:
+  virtual ~VocabularyVersion() = default;
+  // As VisualVocabulary::extract and bagOfWords, with this version's words and weights.
+  virtual FeatureSet quantise(const FeatureSet& features) const = 0;
+  virtual BowVector bagOfWords(const FeatureSet& with_words) const = 0;
+  virtual std::size_t wordCount() const = 0;
+};
+
 class VisualVocabulary : public FComponent<FeatureSet> {
  public:
   // A copy of `features` with `words` filled, one per keypoint: the nearest word of each descriptor.
-  // Throws std::invalid_argument for descriptors the vocabulary does not understand (not orb256).
+  // Throws std::invalid_argument for descriptors the vocabulary does not understand (see
+  // descriptorRefusal()).
   FeatureSet extract(const FeatureSet& features) override = 0;
 
   // Like extract(), for a keyframe that becomes part of the database: an incremental vocabulary first grows
@@ -32,6 +46,10 @@ class VisualVocabulary : public FComponent<FeatureSet> {
 
   // The tf-idf bag of words of a feature set whose `words` are filled, L1-normalised, sorted by word.
   virtual BowVector bagOfWords(const FeatureSet& with_words) const = 0;
+
+  // The words as they are now, for other threads to read (see above). Cheap when nothing was learnt since
+  // the previous call (the same version again).
+  virtual std::shared_ptr<const VocabularyVersion> version() = 0;
 
   virtual std::size_t wordCount() const = 0;
   virtual std::string description() const = 0;  // for logs: kind, size, source file

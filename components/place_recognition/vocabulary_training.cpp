@@ -10,18 +10,22 @@
 #include <random>
 #include <stdexcept>
 
-#include "components/features/orb_descriptor.hpp"
+#include "core/entities/descriptor.hpp"
 
 namespace modslam {
 
 namespace {
 
-using Bits = std::array<std::uint64_t, 4>;
+// The training descriptors, `bytes` each, contiguous.
+struct Pool {
+  std::vector<std::uint8_t> data;
+  int bytes = 0;
+  const std::uint8_t* operator[](std::size_t i) const { return data.data() + i * std::size_t(bytes); }
+  std::size_t size() const { return bytes == 0 ? 0 : data.size() / std::size_t(bytes); }
+  bool same(std::size_t a, std::size_t b) const { return std::memcmp((*this)[a], (*this)[b], bytes) == 0; }
+};
 
-int distance(const Bits& a, const Bits& b) {
-  return std::popcount(a[0] ^ b[0]) + std::popcount(a[1] ^ b[1]) + std::popcount(a[2] ^ b[2]) +
-         std::popcount(a[3] ^ b[3]);
-}
+using Descriptor = std::vector<std::uint8_t>;
 
 // Uniform in [0, 1) from the generator's raw output (53 bits), identical on every standard library.
 double uniform(std::mt19937_64& rng) {
@@ -29,24 +33,23 @@ double uniform(std::mt19937_64& rng) {
 }
 
 // Per-bit majority of many descriptors. Each byte is spread into eight one-byte lanes of a 64-bit word
-// (spread[b] has lane i = bit i of b), so adding a descriptor costs 32 additions instead of 256; the lanes
-// are flushed into wide counters before they can overflow.
+// (spread[b] has lane i = bit i of b), so adding a descriptor costs one addition per byte instead of eight;
+// the lanes are flushed into wide counters before they can overflow.
 class MajorityCounter {
  public:
-  void add(const Bits& d) {
-    const auto* bytes = reinterpret_cast<const std::uint8_t*>(d.data());
-    for (int j = 0; j < kOrbDescriptorBytes; ++j)
+  explicit MajorityCounter(int bytes) : lanes_(std::size_t(bytes), 0), counts_(std::size_t(bytes) * 8, 0) {}
+  void add(const std::uint8_t* bytes) {
+    for (std::size_t j = 0; j < lanes_.size(); ++j)
       lanes_[j] += spread()[bytes[j]];
     if (++pending_ == 255) flush();
     ++total_;
   }
   std::size_t size() const { return total_; }
-  Bits majority() {
+  Descriptor majority() {
     flush();
-    Bits out{};
-    auto* bytes = reinterpret_cast<std::uint8_t*>(out.data());
-    for (int bit = 0; bit < 256; ++bit)
-      if (2 * std::size_t(counts_[bit]) > total_) bytes[bit / 8] |= std::uint8_t(1u << (bit % 8));
+    Descriptor out(lanes_.size(), 0);
+    for (std::size_t bit = 0; bit < counts_.size(); ++bit)
+      if (2 * std::size_t(counts_[bit]) > total_) out[bit / 8] |= std::uint8_t(1u << (bit % 8));
     return out;
   }
 
@@ -62,7 +65,7 @@ class MajorityCounter {
     return table;
   }
   void flush() {
-    for (int j = 0; j < kOrbDescriptorBytes; ++j) {
+    for (std::size_t j = 0; j < lanes_.size(); ++j) {
       for (int i = 0; i < 8; ++i)
         counts_[8 * j + i] += std::uint32_t((lanes_[j] >> (8 * i)) & 0xff);
       lanes_[j] = 0;
@@ -70,23 +73,25 @@ class MajorityCounter {
     pending_ = 0;
   }
 
-  std::array<std::uint64_t, kOrbDescriptorBytes> lanes_{};
-  std::array<std::uint32_t, 256> counts_{};
+  std::vector<std::uint64_t> lanes_;
+  std::vector<std::uint32_t> counts_;
   int pending_ = 0;
   std::size_t total_ = 0;
 };
 
 // k-means++ seeding then Lloyd iterations over `members` (indices into `pool`); returns the non-empty
 // clusters' centroids and members.
-void kMeans(const std::vector<Bits>& pool, const std::vector<std::uint32_t>& members, int k,
-            int max_iterations, std::mt19937_64& rng, std::vector<Bits>& centres,
+void kMeans(const Pool& pool, const std::vector<std::uint32_t>& members, int k, int max_iterations,
+            std::mt19937_64& rng, std::vector<Descriptor>& centres,
             std::vector<std::vector<std::uint32_t>>& clusters) {
+  const int bytes = pool.bytes;
+  const auto copy = [&](std::uint32_t i) { return Descriptor(pool[i], pool[i] + bytes); };
   const std::size_t n = members.size();
   centres.clear();
-  centres.push_back(pool[members[rng() % n]]);
+  centres.push_back(copy(members[rng() % n]));
   std::vector<double> nearest_squared(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const double d = distance(pool[members[i]], centres[0]);
+    const double d = hammingDistance(pool[members[i]], centres[0].data(), bytes);
     nearest_squared[i] = d * d;
   }
   while (int(centres.size()) < k) {
@@ -104,9 +109,9 @@ void kMeans(const std::vector<Bits>& pool, const std::vector<std::uint32_t>& mem
         break;
       }
     }
-    centres.push_back(pool[members[chosen]]);
+    centres.push_back(copy(members[chosen]));
     for (std::size_t i = 0; i < n; ++i) {
-      const double d = distance(pool[members[i]], centres.back());
+      const double d = hammingDistance(pool[members[i]], centres.back().data(), bytes);
       nearest_squared[i] = std::min(nearest_squared[i], d * d);
     }
   }
@@ -115,11 +120,11 @@ void kMeans(const std::vector<Bits>& pool, const std::vector<std::uint32_t>& mem
   for (int iteration = 0; iteration < max_iterations; ++iteration) {
     bool changed = false;
     for (std::size_t i = 0; i < n; ++i) {
-      const Bits& d = pool[members[i]];
+      const std::uint8_t* d = pool[members[i]];
       int best = 0;
       int best_distance = std::numeric_limits<int>::max();
       for (std::size_t c = 0; c < centres.size(); ++c) {
-        const int dc = distance(d, centres[c]);
+        const int dc = hammingDistance(d, centres[c].data(), bytes);
         if (dc < best_distance) {
           best_distance = dc;
           best = int(c);
@@ -131,7 +136,7 @@ void kMeans(const std::vector<Bits>& pool, const std::vector<std::uint32_t>& mem
       }
     }
     if (!changed) break;
-    std::vector<MajorityCounter> counters(centres.size());
+    std::vector<MajorityCounter> counters(centres.size(), MajorityCounter(bytes));
     for (std::size_t i = 0; i < n; ++i)
       counters[assignment[i]].add(pool[members[i]]);
     for (std::size_t c = 0; c < centres.size(); ++c)
@@ -141,20 +146,20 @@ void kMeans(const std::vector<Bits>& pool, const std::vector<std::uint32_t>& mem
   std::vector<std::vector<std::uint32_t>> all(centres.size());
   for (std::size_t i = 0; i < n; ++i)
     all[assignment[i]].push_back(members[i]);
-  std::vector<Bits> kept;
+  std::vector<Descriptor> kept;
   clusters.clear();
   for (std::size_t c = 0; c < centres.size(); ++c) {
     if (all[c].empty()) continue;
-    kept.push_back(centres[c]);
+    kept.push_back(std::move(centres[c]));
     clusters.push_back(std::move(all[c]));
   }
   centres = std::move(kept);
 }
 
-VocabularyNode makeNode(std::uint32_t parent, const Bits& bits) {
+VocabularyNode makeNode(std::uint32_t parent, Descriptor descriptor) {
   VocabularyNode node;
   node.parent = parent;
-  std::memcpy(node.descriptor.data(), bits.data(), kOrbDescriptorBytes);
+  node.descriptor = std::move(descriptor);
   return node;
 }
 
@@ -166,20 +171,19 @@ HierarchicalVocabulary trainVocabulary(const std::vector<cv::Mat>& image_descrip
   if (options.levels < 1) throw std::invalid_argument("vocabulary training: levels must be at least 1");
   if (options.max_iterations < 1)
     throw std::invalid_argument("vocabulary training: max_iterations must be at least 1");
-  std::vector<Bits> pool;
+  Pool pool;
   for (std::size_t image = 0; image < image_descriptors.size(); ++image) {
     const cv::Mat& d = image_descriptors[image];
     if (d.empty()) continue;
-    if (d.type() != CV_8UC1 || d.cols != kOrbDescriptorBytes)
+    if (pool.bytes == 0) pool.bytes = d.cols;  // the first image tells the length
+    if (d.type() != CV_8UC1 || d.cols != pool.bytes)
       throw std::invalid_argument("vocabulary training: descriptors of image " + std::to_string(image) +
-                                  " are not 32-byte CV_8UC1 rows");
-    for (int r = 0; r < d.rows; ++r) {
-      Bits bits;
-      std::memcpy(bits.data(), d.ptr<std::uint8_t>(r), kOrbDescriptorBytes);
-      pool.push_back(bits);
-    }
+                                  " are not " + std::to_string(pool.bytes) +
+                                  "-byte CV_8UC1 rows (as the first image's)");
+    for (int r = 0; r < d.rows; ++r)
+      pool.data.insert(pool.data.end(), d.ptr<std::uint8_t>(r), d.ptr<std::uint8_t>(r) + pool.bytes);
   }
-  if (pool.empty()) throw std::invalid_argument("vocabulary training: no descriptors");
+  if (pool.size() == 0) throw std::invalid_argument("vocabulary training: no descriptors");
 
   std::mt19937_64 rng(options.seed);
   std::vector<VocabularyNode> nodes(1);  // the root
@@ -195,7 +199,7 @@ HierarchicalVocabulary trainVocabulary(const std::vector<cv::Mat>& image_descrip
       all[i] = static_cast<std::uint32_t>(i);
     queue.push_back(Pending{0, 0, std::move(all)});
   }
-  std::vector<Bits> centres;
+  std::vector<Descriptor> centres;
   std::vector<std::vector<std::uint32_t>> clusters;
   while (!queue.empty()) {
     Pending current = std::move(queue.front());
@@ -204,10 +208,10 @@ HierarchicalVocabulary trainVocabulary(const std::vector<cv::Mat>& image_descrip
     const bool children_are_leaves = current.depth + 1 == options.levels;
     for (std::size_t c = 0; c < centres.size(); ++c) {
       const auto id = static_cast<std::uint32_t>(nodes.size());
-      nodes.push_back(makeNode(current.node, centres[c]));
+      nodes.push_back(makeNode(current.node, std::move(centres[c])));
       std::vector<std::uint32_t>& members = clusters[c];
       const bool one_distinct = std::all_of(members.begin(), members.end(),
-                                            [&](std::uint32_t m) { return pool[m] == pool[members[0]]; });
+                                            [&](std::uint32_t m) { return pool.same(m, members[0]); });
       if (children_are_leaves || one_distinct)
         nodes.back().leaf = true;
       else

@@ -1,8 +1,10 @@
-// Vocabulary training (role F support, used by modslam_vocab): builds a HierarchicalVocabulary from the ORB
-// descriptors of a set of training images, the way DBoW2 trains the vocabularies ORB-SLAM2 ships.
+// Vocabulary training (role F support, used by modslam_vocab): builds a HierarchicalVocabulary from the
+// binary descriptors of a set of training images (any length: ORB's 32 bytes, BRISK's 64, AKAZE's 61, ...),
+// the way DBoW2 trains the vocabularies ORB-SLAM2 ships.
 //
-//   inputs:     one N x 32 CV_8UC1 descriptor matrix per training image.
-//   output:     a HierarchicalVocabulary of branching k and depth L whose words carry idf weights.
+//   inputs:     one N x B CV_8UC1 descriptor matrix per training image, B the same for all.
+//   output:     a HierarchicalVocabulary of branching k and depth L whose words carry idf weights, over
+//               B-byte descriptors.
 //   options:    k (10), levels (6), seed (1), max_iterations (10).
 //
 // Hierarchical k-means: the descriptors of a node are split into k clusters, seeded by k-means++ (the first
@@ -38,8 +40,8 @@ struct VocabularyTrainingOptions {
 };
 
 // Throws std::invalid_argument for options out of range (k < 2, levels < 1, max_iterations < 1),
-// descriptors that are not 32-byte CV_8UC1 rows, or no descriptor at all. `source` names the result in
-// messages and description().
+// descriptors that are not CV_8UC1 rows of the first image's length, or no descriptor at all. `source` names
+// the result in messages and description().
 HierarchicalVocabulary trainVocabulary(const std::vector<cv::Mat>& image_descriptors,
                                        const VocabularyTrainingOptions& options,
                                        const std::string& source = "trained vocabulary");

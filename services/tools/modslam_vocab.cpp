@@ -1,10 +1,13 @@
-// modslam_vocab: trains a DBoW2-style ORB vocabulary from images, or describes a vocabulary file.
-//   modslam_vocab train --images <dir or files...> --out FILE [--k 10] [--levels 6] [--features 1000] [--seed
-//   1] modslam_vocab info FILE
-// Training extracts features with the project's own ORB extractor, with the ORB-SLAM2 composition's
-// settings (bringup/compositions/orbslam2.yaml, tracking.extractor), so the vocabulary matches the
-// descriptors the pipeline quantises; it writes ORB-SLAM2's text format (ORBvoc.txt layout), which
-// dbow2_vocabulary loads.
+// modslam_vocab: trains a DBoW2-style vocabulary of binary descriptors from images, or describes a
+// vocabulary file.
+//   modslam_vocab train --images <dir or files...> --out FILE [--config YAML] [--k 10] [--levels 6]
+//                       [--seed 1]
+//   modslam_vocab info FILE
+// Training extracts features with whichever extractor the composition's tracking.extractor slot selects, with
+// its parameters (default bringup/compositions/orbslam2.yaml: ORB, 1000 features, 8 levels, scale 1.2), so
+// the vocabulary matches the descriptors the pipeline quantises, whatever their kind. It writes ORB-SLAM2's
+// text format (ORBvoc.txt layout) with as many descriptor fields per node as the extractor's descriptors have
+// bytes, which dbow2_vocabulary loads and checks against the extractor's kind at start-up.
 #include <algorithm>
 #include <cctype>
 #include <chrono>
@@ -19,9 +22,12 @@
 #include <CLI/CLI.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "components/features/orb_extractor.hpp"
+#include "components/component_catalogue.hpp"
+#include "components/features/feature_inputs.hpp"
 #include "components/place_recognition/hierarchical_vocabulary.hpp"
 #include "components/place_recognition/vocabulary_training.hpp"
+#include "core/composition/composition.hpp"
+#include "core/entities/descriptor.hpp"
 
 namespace {
 
@@ -56,30 +62,40 @@ double secondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-int train(const std::vector<std::string>& image_arguments, const std::string& out,
-          const modslam::VocabularyTrainingOptions& options, int features) {
+int train(const std::vector<std::string>& image_arguments, const std::string& out, const std::string& config,
+          const modslam::VocabularyTrainingOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   const std::vector<std::filesystem::path> images = collectImages(image_arguments);
   if (images.empty()) throw std::runtime_error("no png/jpg images found");
-  modslam::OrbExtractorOptions extractor_options;  // orbslam2.yaml: levels 8, scale 1.2, FAST 20 / 7
-  extractor_options.features = features;
-  modslam::OrbExtractor extractor(extractor_options);
+  modslam::Composition composition = modslam::Composition::load(config);
+  const auto extractor = modslam::builtinComponents().create<modslam::FComponent<modslam::ImageFeatureInput>>(
+      composition.slot("tracking", "extractor"));
+  const auto kind = extractor->producedDescriptors();
+  if (!kind || !kind->binary())
+    throw std::runtime_error(config + ": tracking.extractor produces " +
+                             (kind ? modslam::describe(*kind) : std::string("no named descriptor kind")) +
+                             "; a vocabulary is trained on binary descriptors");
   std::vector<cv::Mat> descriptors;
   std::size_t total = 0;
   for (const auto& image : images) {
     const cv::Mat grey = cv::imread(image.string(), cv::IMREAD_GRAYSCALE);
     if (grey.empty()) throw std::runtime_error(image.string() + ": cannot be read as an image");
-    descriptors.push_back(extractor.extract(modslam::ImageFeatureInput{grey, nullptr}).descriptors);
+    const modslam::FeatureSet features = extractor->extract(modslam::ImageFeatureInput{grey, nullptr});
+    if (features.descriptor_kind != *kind)
+      throw std::runtime_error(image.string() + ": the extractor produced " +
+                               modslam::describe(features.descriptor_kind) + ", not the " +
+                               modslam::describe(*kind) + " it names");
+    descriptors.push_back(features.descriptors);
     total += descriptors.back().rows;
   }
   const double extraction_s = secondsSince(start);
   const modslam::HierarchicalVocabulary vocabulary = modslam::trainVocabulary(descriptors, options, out);
   vocabulary.save(out);
   std::printf(
-      "modslam_vocab: %zu images, %zu descriptors (%.1f s), k %d L %d: %zu words, %zu nodes, trained "
+      "modslam_vocab: %zu images, %zu %s descriptors (%.1f s), k %d L %d: %zu words, %zu nodes, trained "
       "in %.1f s -> %s\n",
-      images.size(), total, extraction_s, options.k, options.levels, vocabulary.wordCount(),
-      vocabulary.nodeCount(), secondsSince(start) - extraction_s, out.c_str());
+      images.size(), total, modslam::describe(*kind).c_str(), extraction_s, options.k, options.levels,
+      vocabulary.wordCount(), vocabulary.nodeCount(), secondsSince(start) - extraction_s, out.c_str());
   return 0;
 }
 
@@ -87,8 +103,9 @@ int info(const std::string& file) {
   const auto start = std::chrono::steady_clock::now();
   try {
     const modslam::HierarchicalVocabulary vocabulary(file);
-    std::printf("%s: loads (%.2f s)\n  k %d, L %d, %zu words, %zu nodes\n", file.c_str(), secondsSince(start),
-                vocabulary.branching(), vocabulary.levels(), vocabulary.wordCount(), vocabulary.nodeCount());
+    std::printf("%s: loads (%.2f s)\n  k %d, L %d, %zu words, %zu nodes, %d-byte descriptors\n", file.c_str(),
+                secondsSince(start), vocabulary.branching(), vocabulary.levels(), vocabulary.wordCount(),
+                vocabulary.nodeCount(), vocabulary.descriptorBytes());
     return 0;
   } catch (const std::runtime_error& e) {
     std::printf("%s: does not load: %s\n", file.c_str(), e.what());
@@ -99,20 +116,22 @@ int info(const std::string& file) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Train or describe a DBoW2-style ORB vocabulary"};
+  CLI::App app{"Train or describe a DBoW2-style vocabulary of binary descriptors"};
   app.require_subcommand(1);
 
   CLI::App* train_command = app.add_subcommand("train", "Train a vocabulary from images (ORBvoc.txt format)");
   std::vector<std::string> images;
   std::string out;
   modslam::VocabularyTrainingOptions options;
-  int features = 1000;
+  std::string config = "bringup/compositions/orbslam2.yaml";
   train_command->add_option("--images", images, "Image files or directories (searched recursively)")
       ->required();
   train_command->add_option("--out", out, "Output vocabulary file (text format)")->required();
   train_command->add_option("--k", options.k, "Branching factor")->check(CLI::Range(2, 64));
   train_command->add_option("--levels", options.levels, "Depth of the tree")->check(CLI::Range(1, 10));
-  train_command->add_option("--features", features, "ORB features per image")->check(CLI::Range(1, 100000));
+  train_command->add_option("--config", config,
+                            "Composition whose tracking.extractor (component and parameters) extracts the "
+                            "training descriptors");
   train_command->add_option("--seed", options.seed, "Seed of the k-means++ draws");
 
   CLI::App* info_command = app.add_subcommand("info", "Print k, L and the word count of a vocabulary file");
@@ -121,7 +140,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   try {
-    if (*train_command) return train(images, out, options, features);
+    if (*train_command) return train(images, out, config, options);
     return info(file);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "modslam_vocab: %s\n", e.what());

@@ -573,23 +573,193 @@ TEST(IncrementalVocabulary, RegistersAsIncrementalVocabularyWithoutAFile) {
   ComponentRegistry registry;
   IncrementalVocabulary::registerWith(registry);
   auto composition = Composition::parse(
-      "loop_closing:\n  vocabulary: {component: incremental_vocabulary, params: {new_word_distance: 60}}\n");
+      "loop_closing:\n  vocabulary: {component: incremental_vocabulary, params: {new_word_distance: "
+      "0.25}}\n");
   const auto vocabulary = registry.create<VisualVocabulary>(composition.slot("loop_closing", "vocabulary"));
   auto* incremental = dynamic_cast<IncrementalVocabulary*>(vocabulary.get());
   ASSERT_NE(incremental, nullptr);
-  EXPECT_EQ(incremental->options().new_word_distance, 60);
+  EXPECT_EQ(incremental->options().new_word_distance, 0.25);
   EXPECT_EQ(incremental->options().branching, 16);
   EXPECT_EQ(incremental->options().leaf_size, 128);
   EXPECT_EQ(incremental->options().max_checks, 256);
   EXPECT_EQ(vocabulary->wordCount(), 0u);
-  for (const std::string params : {"new_word_distance: 300", "branching: 1", "branching: 65",
-                                   "branching: 8, leaf_size: 7", "max_checks: 0"}) {
+  for (const std::string params :
+       {"new_word_distance: 1.5", "new_word_distance: 0", "new_word_distance: 50", "new_word_distance: -0.1",
+        "branching: 1", "branching: 65", "branching: 8, leaf_size: 7", "max_checks: 0"}) {
     auto bad = Composition::parse(
         "loop_closing:\n  vocabulary: {component: incremental_vocabulary, params: {" + params + "}}\n");
     EXPECT_THROW(registry.create<VisualVocabulary>(bad.slot("loop_closing", "vocabulary")), ConfigError)
         << params;
   }
-  EXPECT_THROW(IncrementalVocabulary(IncrementalVocabulary::Options{50, 16, 128, 0}), ConfigError);
+  EXPECT_THROW(IncrementalVocabulary(IncrementalVocabulary::Options{0.195, 16, 128, 0}), ConfigError);
+}
+
+// --- any binary length ------------------------------------------------------------------------------------
+
+const DescriptorKind kBinary512{"synthetic512", 512, DescriptorMetric::kHamming};
+const DescriptorKind kBinary486{"synthetic486", 486, DescriptorMetric::kHamming};  // 61 bytes, 2 bits padding
+
+// Random rows of `kind`, the padding bits of the last byte zero as extractors leave them.
+cv::Mat randomRows(const DescriptorKind& kind, int rows, std::mt19937& rng) {
+  cv::Mat d(rows, kind.bytes(), CV_8UC1);
+  const int padding = 8 * kind.bytes() - kind.bits;
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < kind.bytes(); ++c)
+      d.at<std::uint8_t>(r, c) = static_cast<std::uint8_t>(rng() & 0xff);
+    d.at<std::uint8_t>(r, kind.bytes() - 1) &= std::uint8_t(0xffu >> padding);
+  }
+  return d;
+}
+
+// A copy of row `row` with `flips` distinct bits (of the kind's `bits`) flipped.
+cv::Mat flippedBits(const cv::Mat& d, int row, int flips, int bits, std::mt19937& rng) {
+  cv::Mat out = d.row(row).clone();
+  std::vector<int> order(bits);
+  for (int i = 0; i < bits; ++i)
+    order[i] = i;
+  std::shuffle(order.begin(), order.end(), rng);
+  for (int i = 0; i < flips; ++i)
+    out.at<std::uint8_t>(0, order[i] / 8) ^= std::uint8_t(1u << (order[i] % 8));
+  return out;
+}
+
+FeatureSet featureSetOf(const DescriptorKind& kind, const cv::Mat& descriptors) {
+  FeatureSet f = featureSet(descriptors);
+  f.descriptor_kind = kind;
+  return f;
+}
+
+class AnyBinaryLength : public ::testing::TestWithParam<DescriptorKind> {};
+
+TEST_P(AnyBinaryLength, IncrementalWordsBagsAndLearningScaleTheDistanceToTheLength) {
+  const DescriptorKind kind = GetParam();
+  IncrementalVocabulary vocabulary(IncrementalVocabulary::Options{});
+  EXPECT_EQ(vocabulary.descriptorRefusal(kind), "");
+  std::mt19937 rng(3);
+  const cv::Mat base = randomRows(kind, 100, rng);
+  const FeatureSet first = vocabulary.learn(featureSetOf(kind, base));
+  EXPECT_EQ(vocabulary.wordCount(), 100u);  // random rows are about bits / 2 apart
+  // new_word_distance 0.195 of the bits: 100 bits for 512, 95 for 486 (plus the inclusive bound's one bit).
+  // Views within it find their word, views a little beyond it (far beyond ORB's 50 bits) make new words.
+  const int within = distanceInBits(0.195, kind) + 1;
+  cv::Mat near(0, kind.bytes(), CV_8UC1), beyond(0, kind.bytes(), CV_8UC1);
+  for (int r = 0; r < base.rows; ++r) {
+    near.push_back(flippedBits(base, r, within, kind.bits, rng));
+    beyond.push_back(flippedBits(base, r, within + 1, kind.bits, rng));
+  }
+  EXPECT_EQ(vocabulary.extract(featureSetOf(kind, near)).words, first.words);
+  for (const WordId w : vocabulary.extract(featureSetOf(kind, beyond)).words)
+    EXPECT_FALSE(w.valid());
+  const FeatureSet second = vocabulary.learn(featureSetOf(kind, near));
+  EXPECT_EQ(second.words, first.words);
+  EXPECT_EQ(vocabulary.documentCount(), 2u);
+
+  // Enough words to split the root leaf several times: every learnt row finds its own word again.
+  const cv::Mat many = randomRows(kind, 2000, rng);
+  const FeatureSet learnt = vocabulary.learn(featureSetOf(kind, many));
+  EXPECT_EQ(vocabulary.wordCount(), 2100u);
+  EXPECT_EQ(vocabulary.extract(featureSetOf(kind, many)).words, learnt.words);
+  // The bag: the first 100 words are in 2 of 3 documents (idf log 1.5), the new ones in 1 (log 3).
+  const BowVector bow = vocabulary.bagOfWords(first);
+  ASSERT_EQ(bow.size(), 100u);
+  for (const auto& [word, weight] : bow)
+    EXPECT_NEAR(weight, 0.01, 1e-6);
+  EXPECT_NEAR(vocabulary.idf(first.words[0]), std::log(1.5), 1e-12);
+  EXPECT_NEAR(vocabulary.idf(learnt.words[0]), std::log(3.0), 1e-12);
+}
+
+TEST_P(AnyBinaryLength, IncrementalRefusesAnotherKindOnceOneIsLearnt) {
+  const DescriptorKind kind = GetParam();
+  IncrementalVocabulary vocabulary(IncrementalVocabulary::Options{});
+  std::mt19937 rng(4);
+  vocabulary.learn(featureSetOf(kind, randomRows(kind, 10, rng)));
+  EXPECT_THROW(vocabulary.extract(featureSet(randomDescriptors(5, rng))), std::invalid_argument);  // orb256
+  EXPECT_THROW(vocabulary.learn(featureSet(randomDescriptors(5, rng))), std::invalid_argument);
+  EXPECT_EQ(vocabulary.wordCount(), 10u);
+  FeatureSet wrong_width = featureSetOf(kind, randomRows(kind, 5, rng).colRange(0, kind.bytes() - 1));
+  EXPECT_THROW(vocabulary.extract(wrong_width), std::invalid_argument);
+}
+
+TEST_P(AnyBinaryLength, TrainedVocabularySavesLoadsAndRefusesAnotherLength) {
+  const DescriptorKind kind = GetParam();
+  std::mt19937 rng(8);
+  std::vector<cv::Mat> images;
+  for (int i = 0; i < 20; ++i)
+    images.push_back(randomRows(kind, 100, rng));
+  HierarchicalVocabulary trained = trainVocabulary(images, VocabularyTrainingOptions{5, 3, 3, 10});
+  EXPECT_EQ(trained.descriptorBytes(), kind.bytes());
+  EXPECT_GT(trained.wordCount(), 25u);
+  for (std::size_t n = 1; n < trained.nodeCount(); ++n)
+    ASSERT_EQ(trained.nodes()[n].descriptor.size(), std::size_t(kind.bytes()));
+
+  const auto file = scratchFile("round_trip_" + kind.name + ".txt");
+  trained.save(file);
+  // One line per node: parent, leaf flag, the descriptor's bytes, weight.
+  const std::string text = readText(file);
+  const std::string second_line = text.substr(text.find('\n') + 1, text.find('\n', text.find('\n') + 1));
+  std::istringstream fields(second_line.substr(0, second_line.find('\n')));
+  std::string field;
+  int count = 0;
+  while (fields >> field)
+    ++count;
+  EXPECT_EQ(count, 3 + kind.bytes());
+
+  HierarchicalVocabulary loaded(file);
+  EXPECT_EQ(loaded.descriptorBytes(), kind.bytes());
+  ASSERT_EQ(loaded.wordCount(), trained.wordCount());
+  for (std::uint64_t w = 0; w < trained.wordCount(); ++w)
+    ASSERT_EQ(loaded.wordWeight(WordId(w)), trained.wordWeight(WordId(w)));
+  const FeatureSet features = featureSetOf(kind, randomRows(kind, 2000, rng));
+  const FeatureSet a = trained.extract(features);
+  const FeatureSet b = loaded.extract(features);
+  EXPECT_EQ(a.words, b.words);
+  EXPECT_EQ(trained.bagOfWords(a), loaded.bagOfWords(b));
+  // A training image's rows reach the words of their clusters: not all one word.
+  std::set<std::uint64_t> distinct;
+  for (const WordId w : a.words)
+    distinct.insert(w.value);
+  EXPECT_GT(distinct.size(), 10u);
+
+  // ORB (32 bytes) and the other test kind are another length: refused at start-up and per call.
+  EXPECT_EQ(loaded.descriptorRefusal(kind), "");
+  const std::string refusal = loaded.descriptorRefusal(kOrbDescriptorKind);
+  EXPECT_NE(refusal.find(std::to_string(kind.bytes()) + "-byte"), std::string::npos) << refusal;
+  EXPECT_NE(refusal.find("orb256"), std::string::npos) << refusal;
+  EXPECT_NE(refusal.find(file.string()), std::string::npos) << refusal;
+  EXPECT_THROW(loaded.extract(featureSet(randomDescriptors(5, rng))), std::invalid_argument);
+  const DescriptorKind other = kind == kBinary512 ? kBinary486 : kBinary512;
+  EXPECT_NE(loaded.descriptorRefusal(other), "");
+}
+
+INSTANTIATE_TEST_SUITE_P(Descriptors, AnyBinaryLength, ::testing::Values(kBinary512, kBinary486),
+                         [](const auto& info) { return info.param.name; });
+
+TEST(HierarchicalVocabulary, AnOrbVocabularyRefusesOtherLengthsAndTakesOrb) {
+  const HierarchicalVocabulary orb = smallTrainedVocabulary();
+  EXPECT_EQ(orb.descriptorBytes(), 32);
+  EXPECT_EQ(orb.descriptorRefusal(kOrbDescriptorKind), "");
+  EXPECT_NE(orb.descriptorRefusal(kBinary512), "");
+  EXPECT_NE(orb.descriptorRefusal(kBinary486), "");
+  EXPECT_NE(orb.descriptorRefusal(DescriptorKind{"none", 0, DescriptorMetric::kHamming}), "");
+}
+
+TEST(HierarchicalVocabulary, RejectsTextFilesMixingDescriptorLengths) {
+  const HierarchicalVocabulary trained = smallTrainedVocabulary();
+  const auto file = scratchFile("mixed_lengths.txt");
+  trained.save(file);
+  std::string text = readText(file);
+  // Drop the last descriptor byte of the third node's line (line 4).
+  std::size_t line = 0;
+  for (int i = 0; i < 3; ++i)
+    line = text.find('\n', line) + 1;
+  const std::size_t end = text.find('\n', line);
+  const std::size_t weight = text.rfind(' ', end - 1);
+  const std::size_t last_byte = text.rfind(' ', weight - 1);
+  text.erase(last_byte, weight - last_byte);
+  writeText(file, text);
+  const std::string error = loadError(file);
+  EXPECT_NE(error.find("line 4"), std::string::npos) << error;
+  EXPECT_NE(error.find("32 descriptor bytes"), std::string::npos) << error;
 }
 
 }  // namespace
