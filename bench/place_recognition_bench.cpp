@@ -10,7 +10,8 @@
 
 #include "components/features/orb_extractor.hpp"
 #include "components/place_recognition/incremental_vocabulary.hpp"
-#include "components/place_recognition/keyframe_database.hpp"
+#include "components/place_recognition/inverted_index_lookup.hpp"
+#include "components/place_recognition/keyframe_index_store.hpp"
 #include "services/synthetic/ray_cast_renderer.hpp"
 #include "services/synthetic/synthetic_sensor.hpp"
 #include "services/synthetic/synthetic_trajectory.hpp"
@@ -59,16 +60,18 @@ BENCHMARK(BM_IncrementalVocabularyLearnKeyframe)->Repetitions(5)->ReportAggregat
 void BM_PlaceQuery(benchmark::State& state) {
   const auto& features = views();
   IncrementalVocabulary vocabulary{IncrementalVocabulary::Options{}};
-  KeyframeDatabase database;
+  KeyframeIndexStore database;
   for (int v = 0; v < kViews; ++v)
-    database.add(SampleId(std::uint64_t(v)),
-                 vocabulary.bagOfWords(vocabulary.learn(features[std::size_t(v)])));
+    database.apply(
+        {{},
+         {{SampleId(std::uint64_t(v)), vocabulary.bagOfWords(vocabulary.learn(features[std::size_t(v)]))}}});
   const auto index = database.snapshot();
+  InvertedIndexLookup lookup;
   std::size_t query = 0;
   std::size_t entries = 0;
   for (auto _ : state) {
     const BowVector bow = vocabulary.bagOfWords(vocabulary.extract(features[query]));
-    entries = database.match({&index->value, &bow}).size();
+    entries = lookup.match({&index->value, &bow}).size();
     query = (query + 7) % features.size();
   }
   state.counters["c3_entries"] = double(entries);

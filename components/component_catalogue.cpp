@@ -13,7 +13,8 @@
 #include "components/mapping/local_bundle_adjuster.hpp"
 #include "components/place_recognition/hierarchical_vocabulary.hpp"
 #include "components/place_recognition/incremental_vocabulary.hpp"
-#include "components/place_recognition/keyframe_database.hpp"
+#include "components/place_recognition/inverted_index_lookup.hpp"
+#include "components/place_recognition/keyframe_index_store.hpp"
 #include "components/place_recognition/loop_detector.hpp"
 #include "components/storage/keyframe_map_store.hpp"
 #include "components/tracking/depth_landmark_creator.hpp"
@@ -42,7 +43,7 @@ void registerBuiltinComponents(ComponentRegistry& registry) {
   ProjectionMatcher::registerWith(registry);
   EpipolarMatcher::registerWith(registry);
   LandmarkFuser::registerWith(registry);
-  KeyframeDatabase::registerWith(registry);
+  InvertedIndexLookup::registerWith(registry);
   LoopDetector::registerWith(registry);
   RigidLoopVerifier::registerWith(registry);
   // OE
@@ -54,6 +55,7 @@ void registerBuiltinComponents(ComponentRegistry& registry) {
   KeyframeCuller::registerWith(registry);
   // DS
   KeyframeMapStore::registerWith(registry);
+  KeyframeIndexStore::registerWith(registry);
 }
 
 const ComponentRegistry& builtinComponents() {

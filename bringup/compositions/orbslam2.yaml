@@ -41,7 +41,8 @@ mapping:
 #   vocabulary: {component: dbow2_vocabulary, params: {file: /path/to/ORBvoc.txt}}
 loop_closing:
   vocabulary: {component: incremental_vocabulary}
-  database: {component: inverted_index_keyframe_database}
+  database: {component: inverted_index_keyframe_store}   # DS: written here, versions read by relocalisation
+  database_query: {component: inverted_index_lookup}    # C3: loop detection's and relocalisation's lookups
   detector: {component: covisibility_consistent_loop_detector, params: {min_consistency: 3}}
   verifier: {component: rigid_loop_verifier}
   fuser: {component: projection_fuser}

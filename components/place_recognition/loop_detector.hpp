@@ -23,7 +23,7 @@
 #include <unordered_set>
 #include <vector>
 
-#include "components/place_recognition/keyframe_database.hpp"
+#include "components/place_recognition/keyframe_index_store.hpp"
 #include "components/place_recognition/place_scoring.hpp"
 #include "components/storage/keyframe_map.hpp"
 #include "core/composition/component_registry.hpp"

@@ -6,7 +6,7 @@
 #include <unordered_set>
 #include <vector>
 
-#include "components/place_recognition/keyframe_database.hpp"
+#include "components/place_recognition/keyframe_index_store.hpp"
 #include "components/storage/keyframe_map.hpp"
 
 namespace modslam {

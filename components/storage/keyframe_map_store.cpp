@@ -644,7 +644,7 @@ void KeyframeMapStore::apply(const MapChange& change) {
 }
 
 void KeyframeMapStore::registerWith(ComponentRegistry& registry) {
-  registry.add<DSComponent<MapChange, Versioned<KeyframeMap>>, KeyframeMapStore>(
+  registry.add<KeyframeMapStorage, KeyframeMapStore>(
       "keyframe_map_store", "versioned keyframe/map-point store with covisibility graph and spanning tree");
 }
 

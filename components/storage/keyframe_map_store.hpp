@@ -23,7 +23,14 @@
 
 namespace modslam {
 
-class KeyframeMapStore : public DSComponent<MapChange, Versioned<KeyframeMap>> {
+// The role interface the thread groups hold a map store by (mapping writes it, tracking and loop closing
+// read its versions), so that none needs the concrete class. Mapping uses nothing beyond DSComponent's
+// apply() and snapshot(); the interface of its own is what the composition's `mapping.store` slot is
+// created as, so the registry offers only stores that keep this map's semantics (the ones listed above),
+// not any DS component over MapChange.
+class KeyframeMapStorage : public DSComponent<MapChange, Versioned<KeyframeMap>> {};
+
+class KeyframeMapStore : public KeyframeMapStorage {
  public:
   struct Options {
     int min_covisibility_weight = 15;

@@ -42,7 +42,10 @@ std::optional<LoopClosingSlots> LoopClosingSlots::fromComposition(Composition& c
   if (!c.hasSlot("loop_closing", "vocabulary")) return std::nullopt;
   LoopClosingSlots s;
   s.vocabulary = r.create<VisualVocabulary>(c.slot("loop_closing", "vocabulary"));
-  s.database = r.create<KeyframeDatabase>(c.slot("loop_closing", "database"));
+  s.database = r.create<KeyframeIndexStorage>(c.slot("loop_closing", "database"));
+  s.database_query = r.create<KeyframeIndexLookup>(c.slot("loop_closing", "database_query"));
+  s.published = std::make_shared<PlaceRecognitionVersions>(
+      PlaceRecognitionVersion{s.vocabulary->version(), s.database->snapshot()});
   s.detector = r.create<CComponent<LoopDetectionInput, C6SampleSample>>(c.slot("loop_closing", "detector"));
   s.verifier =
       r.create<CComponent<LoopVerificationInput, C6SampleSample>>(c.slot("loop_closing", "verifier"));
@@ -76,13 +79,22 @@ LoopClosingSettings LoopClosingSettings::fromParameters(Parameters& p) {
 }
 
 LoopCloser::LoopCloser(LoopClosingSlots slots, LoopClosingSettings settings, MappingCamera camera,
-                       std::shared_ptr<const KeyframeMapStore> store,
+                       std::shared_ptr<const KeyframeMapStorage> store,
                        std::function<void(MapChange)> submit_correction)
     : slots_(std::move(slots)),
       settings_(std::move(settings)),
       camera_(camera),
       store_(std::move(store)),
-      submit_correction_(std::move(submit_correction)) {}
+      submit_correction_(std::move(submit_correction)) {
+  if (!slots_.published)
+    slots_.published = std::make_shared<PlaceRecognitionVersions>(
+        PlaceRecognitionVersion{slots_.vocabulary->version(), slots_.database->snapshot()});
+}
+
+void LoopCloser::publishPlaceRecognition() {
+  slots_.published->publish(
+      PlaceRecognitionVersion{slots_.vocabulary->version(), slots_.database->snapshot()});
+}
 
 bool LoopCloser::process(SampleId id) {
   Stopwatch total, step;
@@ -91,12 +103,14 @@ bool LoopCloser::process(SampleId id) {
   const KeyframeMap& map = snapshot->value;
   if (last_seen_) {
     const MapDifference changed = difference(last_seen_->value, map);
-    for (const SampleId removed : changed.keyframes_removed)
-      slots_.database->erase(removed);
+    if (!changed.keyframes_removed.empty()) slots_.database->apply({changed.keyframes_removed, {}});
   }
   last_seen_ = snapshot;
   const auto keyframe = map.keyframe(id);
-  if (!keyframe || !keyframe->sample.features) return false;  // culled before it got here
+  if (!keyframe || !keyframe->sample.features) {  // culled before it got here
+    publishPlaceRecognition();
+    return false;
+  }
 
   PlaceRecognitionReport place;
   place.keyframe = id;
@@ -109,12 +123,13 @@ bool LoopCloser::process(SampleId id) {
       !last_loop_ || id.value >= last_loop_->value + std::uint64_t(settings_.min_keyframes_between_loops);
   if (int(map.keyframes.size()) >= settings_.min_map_keyframes && far_from_last_loop) {
     const auto index = slots_.database->snapshot();
-    const auto shared = slots_.database->match({&index->value, &bow});
+    const auto shared = slots_.database_query->match({&index->value, &bow});
     hypotheses = slots_.detector->match({&map, &index->value, id, &bow, &shared});
   }
   place.hypotheses = static_cast<int>(hypotheses.size());
   place.detection_ms = step.lapMs();
-  slots_.database->add(id, bow);
+  slots_.database->apply({{}, {{id, bow}}});
+  publishPlaceRecognition();
   place.total_ms = total.lapMs();
   place.cpu_ms = threadCpuMs() - cpu_start;
   {

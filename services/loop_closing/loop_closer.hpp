@@ -6,7 +6,9 @@
 //
 // Keyframes arrive after the mapping group has processed them. A loop is looked for only once the map has
 // min_map_keyframes and at least min_keyframes_between_loops after the last closed one (the groups around a
-// fresh loop are still changing). The database learns every keyframe, so relocalisation can query it.
+// fresh loop are still changing). The vocabulary learns and the database (DS) stores every keyframe; this
+// group is their only user, and after each keyframe it publishes both as one immutable
+// PlaceRecognitionVersion, which is all the tracking group's relocalisation reads of them.
 #pragma once
 
 #include <atomic>
@@ -19,8 +21,10 @@
 
 #include "components/loop_closing/loop_closing_inputs.hpp"
 #include "components/mapping/mapping_inputs.hpp"
-#include "components/place_recognition/keyframe_database.hpp"
+#include "components/place_recognition/inverted_index_lookup.hpp"
+#include "components/place_recognition/keyframe_index_store.hpp"
 #include "components/place_recognition/loop_detector.hpp"
+#include "components/place_recognition/place_recognition_version.hpp"
 #include "components/place_recognition/visual_vocabulary.hpp"
 #include "components/storage/map_change.hpp"
 #include "core/composition/component_registry.hpp"
@@ -33,7 +37,11 @@ namespace modslam {
 // tracker relocalises against its newest keyframes).
 struct LoopClosingSlots {
   std::shared_ptr<VisualVocabulary> vocabulary;
-  std::shared_ptr<KeyframeDatabase> database;
+  std::shared_ptr<KeyframeIndexStorage> database;
+  std::shared_ptr<KeyframeIndexLookup> database_query;
+  // Not a component: the channel the versions for relocalisation go out on, made with the slots so that the
+  // tracking group can be given it before the closer exists (the LoopCloser makes one if it is empty).
+  std::shared_ptr<PlaceRecognitionVersions> published;
   std::shared_ptr<CComponent<LoopDetectionInput, C6SampleSample>> detector;
   std::shared_ptr<CComponent<LoopVerificationInput, C6SampleSample>> verifier;
   std::shared_ptr<CComponent<LandmarkFusionInput, C2FeatureLandmark>> fuser;  // optional: no loop fusion
@@ -100,7 +108,8 @@ struct LoopClosureReport {
 class LoopCloser {
  public:
   LoopCloser(LoopClosingSlots slots, LoopClosingSettings settings, MappingCamera camera,
-             std::shared_ptr<const KeyframeMapStore> store, std::function<void(MapChange)> submit_correction);
+             std::shared_ptr<const KeyframeMapStorage> store,
+             std::function<void(MapChange)> submit_correction);
 
   // One keyframe the mapping group has processed. Returns true when it closed a loop.
   bool process(SampleId keyframe);
@@ -115,8 +124,11 @@ class LoopCloser {
   // Makes a running global BA stop at its last accepted iterate (shutdown); safe from any thread.
   void interrupt() { interrupt_.store(true); }
 
-  const VisualVocabulary& vocabulary() const { return *slots_.vocabulary; }
-  const KeyframeDatabase& database() const { return *slots_.database; }
+  // The place-recognition versions this closer publishes (the first, version 0, before any keyframe), for
+  // the tracking group to read from its own thread; the closer's thread is their only writer.
+  std::shared_ptr<const PlaceRecognitionVersions> placeRecognitionVersions() const {
+    return slots_.published;
+  }
   std::vector<PlaceRecognitionReport> placeRecognitionReports() const;
   std::vector<LoopClosureReport> loopClosureReports() const;
   // Verified loops refused because their correction exceeds what the map can have drifted (logged).
@@ -124,11 +136,12 @@ class LoopCloser {
 
  private:
   bool close(const KeyframeMap& map, const C6SampleSample& constraint, LoopClosureReport& report);
+  void publishPlaceRecognition();
 
   LoopClosingSlots slots_;
   LoopClosingSettings settings_;
   MappingCamera camera_;
-  std::shared_ptr<const KeyframeMapStore> store_;
+  std::shared_ptr<const KeyframeMapStorage> store_;
   std::function<void(MapChange)> submit_correction_;
   std::shared_ptr<const Versioned<KeyframeMap>>
       last_seen_;  // to erase keyframes culled since from the database

@@ -33,9 +33,7 @@ double medianLandmarkDepth(const Keyframe& keyframe, const KeyframeMap& map) {
 
 MappingSlots MappingSlots::fromComposition(Composition& c, const ComponentRegistry& r, bool insertion_only) {
   MappingSlots s;
-  auto store = r.create<DSComponent<MapChange, Versioned<KeyframeMap>>>(c.slot("mapping", "store"));
-  s.store = std::dynamic_pointer_cast<KeyframeMapStore>(store);
-  if (!s.store) throw ConfigError("mapping.store: the ORB-SLAM2-style pipeline needs keyframe_map_store");
+  s.store = r.create<KeyframeMapStorage>(c.slot("mapping", "store"));
   const auto optional = [&]<class Interface>(std::shared_ptr<Interface>& slot, const char* name) {
     if (c.hasSlot("mapping", name)) slot = r.create<Interface>(c.slot("mapping", name));
   };

@@ -33,7 +33,7 @@ namespace modslam {
 
 // The slots of the mapping group, from the composition's `mapping` section; all but the store optional.
 struct MappingSlots {
-  std::shared_ptr<KeyframeMapStore> store;                             // store
+  std::shared_ptr<KeyframeMapStorage> store;                           // store
   std::shared_ptr<DMComponent<LandmarkCullingInput>> landmark_culler;  // landmark_culling
   std::shared_ptr<CComponent<EpipolarMatchInput, C1FeatureFeature>>
       epipolar_matcher;                                                             // triangulation_matcher

@@ -37,6 +37,15 @@ std::optional<LoopClosingSlots> loopClosingSlots(Composition& composition, const
   if (overrides.without_loop_closing) slots.reset();
   return slots;
 }
+
+// Relocalisation reads what loop closing publishes, with a C3 lookup of its own: the two groups share no
+// component.
+PlaceRecognition placeRecognition(Composition& composition, const ComponentRegistry& registry,
+                                  const std::optional<LoopClosingSlots>& loop_slots) {
+  if (!loop_slots) return {};
+  return {loop_slots->published,
+          registry.create<KeyframeIndexLookup>(composition.slot("loop_closing", "database_query"))};
+}
 }  // namespace
 
 SlamPipeline::Configuration SlamPipeline::configure(Composition& composition,
@@ -88,10 +97,10 @@ SlamPipeline::SlamPipeline(Composition& composition, const ComponentRegistry& re
       results_(c.options.result_capacity, c.options.result_policy),
       keyframes_(c.options.keyframe_capacity, OverflowPolicy::kBlock),
       loop_keyframes_(kLoopQueueCapacity, OverflowPolicy::kDropNewest),
-      tracker_(std::make_unique<Tracker>(
-          TrackingSlots::fromComposition(composition, registry, calibration), c.tracking, calibration,
-          *store_, keyframes_, sample_ids_, landmark_ids_, mapping_busy_,
-          loop_slots ? PlaceRecognition{loop_slots->vocabulary, loop_slots->database} : PlaceRecognition{})),
+      tracker_(std::make_unique<Tracker>(TrackingSlots::fromComposition(composition, registry, calibration),
+                                         c.tracking, calibration, *store_, keyframes_, sample_ids_,
+                                         landmark_ids_, mapping_busy_,
+                                         placeRecognition(composition, registry, loop_slots))),
       mapper_(std::make_unique<LocalMapper>(
           std::move(mapping_slots), c.mapping,
           MappingCamera{tracker_->camera(), tracker_->bf(), tracker_->baseline()}, landmark_ids_)) {

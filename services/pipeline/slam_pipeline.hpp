@@ -140,7 +140,7 @@ class SlamPipeline {
 
   const bool sequential_;
   const std::string mapping_priority_, loop_closing_priority_;
-  std::shared_ptr<KeyframeMapStore> store_;
+  std::shared_ptr<KeyframeMapStorage> store_;
   IdAllocator<SampleId> sample_ids_;
   IdAllocator<LandmarkId> landmark_ids_;
   BoundedQueue<TracedFrame> input_;

@@ -381,12 +381,13 @@ std::vector<SampleId> Tracker::relocalisationCandidates(const FrameState& frame)
         std::find(out.begin(), out.end(), id) == out.end())
       out.push_back(id);
   };
-  if (place_recognition_.vocabulary) {
-    const BowVector bow =
-        place_recognition_.vocabulary->bagOfWords(place_recognition_.vocabulary->extract(*frame.features));
-    const auto index = place_recognition_.database->snapshot();
-    const auto shared = place_recognition_.database->match({&index->value, &bow});
-    for (const PlaceCandidate& candidate : scorePlaces(map, index->value, bow, shared, {}, {}))
+  if (place_recognition_.versions) {
+    const auto published = place_recognition_.versions->latest();
+    const VocabularyVersion& vocabulary = *published->value.vocabulary;
+    const KeyframeIndex& index = published->value.index->value;
+    const BowVector bow = vocabulary.bagOfWords(vocabulary.quantise(*frame.features));
+    const auto shared = place_recognition_.lookup->match({&index, &bow});
+    for (const PlaceCandidate& candidate : scorePlaces(map, index, bow, shared, {}, {}))
       add(candidate.keyframe);
   }
   // The newest keyframes as well, those still on their way into the map first: loop closing adds a

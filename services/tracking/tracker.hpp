@@ -12,8 +12,8 @@
 
 #include "components/features/feature_grid.hpp"
 #include "components/features/feature_inputs.hpp"
-#include "components/place_recognition/keyframe_database.hpp"
-#include "components/place_recognition/visual_vocabulary.hpp"
+#include "components/place_recognition/inverted_index_lookup.hpp"
+#include "components/place_recognition/place_recognition_version.hpp"
 #include "components/storage/keyframe_map.hpp"
 #include "components/storage/map_change.hpp"
 #include "components/tracking/depth_landmark_creator.hpp"
@@ -51,12 +51,13 @@ struct TrackingSlots {
                                        const CameraCalibration& calibration);
 };
 
-// The loop-closing group's vocabulary and keyframe database, when the composition has one: relocalisation
-// then tries the keyframes that look most like the lost frame first. Both are safe to read from here while
-// loop closing adds keyframes (the database publishes versions; the vocabulary is internally synchronised).
+// Place recognition, when the composition has loop closing: relocalisation then tries the keyframes that look
+// most like the lost frame first. The loop-closing group owns the vocabulary and the keyframe database and
+// publishes immutable versions of both; tracking reads only the latest version (no lock, no shared
+// component) and queries it with its own C3 lookup.
 struct PlaceRecognition {
-  std::shared_ptr<VisualVocabulary> vocabulary;
-  std::shared_ptr<KeyframeDatabase> database;
+  std::shared_ptr<const PlaceRecognitionVersions> versions;
+  std::shared_ptr<KeyframeIndexLookup> lookup;
 };
 
 struct TrackingSettings {

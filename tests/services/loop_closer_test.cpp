@@ -19,11 +19,15 @@ const PinholeCamera kCamera(640, 480, 500.0, 500.0, 320.0, 240.0);
 
 // Place recognition is not what this test is about: no words, and the detector and verifier below say
 // which loop there is.
-class NoWords : public VisualVocabulary {
+class NoWords : public VisualVocabulary,
+                public VocabularyVersion,
+                public std::enable_shared_from_this<NoWords> {
  public:
   FeatureSet extract(const FeatureSet& features) override { return features; }
   FeatureSet learn(const FeatureSet& features) override { return features; }
+  FeatureSet quantise(const FeatureSet& features) const override { return features; }
   BowVector bagOfWords(const FeatureSet&) const override { return {}; }
+  std::shared_ptr<const VocabularyVersion> version() override { return shared_from_this(); }
   std::size_t wordCount() const override { return 0; }
   std::string description() const override { return "no words (test)"; }
 };
@@ -219,8 +223,8 @@ TEST(LoopCloser, LinksTheNeighbourhoodOnlyToKeyframesOutsideIt) {
 
   LoopClosingSlots slots;
   slots.vocabulary = std::make_shared<NoWords>();
-  Parameters no_parameters(YAML::Node(), "loop_closing.database");
-  slots.database = std::make_shared<KeyframeDatabase>(no_parameters);
+  slots.database = std::make_shared<KeyframeIndexStore>();
+  slots.database_query = std::make_shared<InvertedIndexLookup>();
   slots.detector = std::make_shared<FixedHypothesis>(SharedNeighbourhoodScene::kLoop);
   slots.verifier = std::make_shared<MapPoseVerifier>();
   slots.fuser = std::make_shared<LandmarkFuser>(LandmarkFuser::Options{});
@@ -261,8 +265,8 @@ TEST(LoopCloser, RefusesACorrectionTheDriftCannotExplain) {
   const auto run = [&](const SE3& offset) {
     LoopClosingSlots slots;
     slots.vocabulary = std::make_shared<NoWords>();
-    Parameters no_parameters(YAML::Node(), "loop_closing.database");
-    slots.database = std::make_shared<KeyframeDatabase>(no_parameters);
+    slots.database = std::make_shared<KeyframeIndexStore>();
+    slots.database_query = std::make_shared<InvertedIndexLookup>();
     slots.detector = std::make_shared<FixedHypothesis>(SharedNeighbourhoodScene::kLoop);
     slots.verifier = std::make_shared<OffsetVerifier>(offset);
     slots.fuser = std::make_shared<LandmarkFuser>(LandmarkFuser::Options{});
