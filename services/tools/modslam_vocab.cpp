@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -70,21 +71,23 @@ int train(const std::vector<std::string>& image_arguments, const std::string& ou
   modslam::Composition composition = modslam::Composition::load(config);
   const auto extractor = modslam::builtinComponents().create<modslam::FComponent<modslam::ImageFeatureInput>>(
       composition.slot("tracking", "extractor"));
-  const auto kind = extractor->producedDescriptors();
-  if (!kind || !kind->binary())
-    throw std::runtime_error(config + ": tracking.extractor produces " +
-                             (kind ? modslam::describe(*kind) : std::string("no named descriptor kind")) +
-                             "; a vocabulary is trained on binary descriptors");
+  // The kind the extractor names, else (an extractor that names none) the kind of its first feature set;
+  // every image's descriptors must be of it.
+  std::optional<modslam::DescriptorKind> kind = extractor->producedDescriptors();
   std::vector<cv::Mat> descriptors;
   std::size_t total = 0;
   for (const auto& image : images) {
     const cv::Mat grey = cv::imread(image.string(), cv::IMREAD_GRAYSCALE);
     if (grey.empty()) throw std::runtime_error(image.string() + ": cannot be read as an image");
     const modslam::FeatureSet features = extractor->extract(modslam::ImageFeatureInput{grey, nullptr});
+    if (!kind) kind = features.descriptor_kind;
+    if (!kind->binary())
+      throw std::runtime_error(config + ": tracking.extractor produces " + modslam::describe(*kind) +
+                               "; a vocabulary is trained on binary descriptors");
     if (features.descriptor_kind != *kind)
       throw std::runtime_error(image.string() + ": the extractor produced " +
-                               modslam::describe(features.descriptor_kind) + ", not the " +
-                               modslam::describe(*kind) + " it names");
+                               modslam::describe(features.descriptor_kind) + ", not " +
+                               modslam::describe(*kind));
     descriptors.push_back(features.descriptors);
     total += descriptors.back().rows;
   }
