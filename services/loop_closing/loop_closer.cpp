@@ -60,8 +60,11 @@ std::optional<LoopClosingSlots> LoopClosingSlots::fromComposition(Composition& c
     return DescriptorConsumer{"loop_closing." + std::string(slot),
                               instance ? c.slot("loop_closing", slot).component : std::string(), instance};
   };
+  // The vocabulary too: a trained (DBoW2) vocabulary of another descriptor length is refused here, not at
+  // the first keyframe.
   checkDescriptorContract(descriptors,
-                          {consumer("verifier", s.verifier.get()), consumer("fuser", s.fuser.get())});
+                          {consumer("vocabulary", s.vocabulary.get()), consumer("verifier", s.verifier.get()),
+                           consumer("fuser", s.fuser.get())});
   return s;
 }
 

@@ -9,6 +9,7 @@
 #include "components/features/orb_descriptor.hpp"
 #include "components/loop_closing/rigid_loop_verifier.hpp"
 #include "components/mapping/landmark_fuser.hpp"
+#include "components/place_recognition/incremental_vocabulary.hpp"
 #include "components/tracking/projection_matcher.hpp"
 #include "services/loop_closing/loop_closer.hpp"
 #include "services/mapping/local_mapper.hpp"
@@ -44,6 +45,8 @@ ComponentRegistry registryWithRefusingComponents() {
       "binary512_fuser", "test: a fuser for 512-bit descriptors");
   registry.add<CComponent<LoopVerificationInput, C6SampleSample>, Binary512Only<RigidLoopVerifier>>(
       "binary512_verifier", "test: a loop verifier for 512-bit descriptors");
+  registry.add<VisualVocabulary, Binary512Only<IncrementalVocabulary>>(
+      "binary512_vocabulary", "test: a vocabulary of 512-bit words, as a trained DBoW2 file is");
   registry.add<FComponent<ImageFeatureInput>, SilentExtractor>("silent_extractor",
                                                                "test: names no descriptors");
   return registry;
@@ -116,20 +119,40 @@ TEST(DescriptorContract, TheMappingGroupChecksItsSlotsAgainstTheExtractorsDescri
   EXPECT_NE(message.find("mapping.fuser (binary512_fuser) cannot take orb256"), std::string::npos) << message;
 }
 
+std::string loopClosingSection(const std::string& vocabulary, const std::string& verifier) {
+  return "loop_closing:\n"
+         "  vocabulary: {component: " +
+         vocabulary +
+         "}\n"
+         "  database: {component: inverted_index_keyframe_store}\n"
+         "  database_query: {component: inverted_index_lookup}\n"
+         "  detector: {component: covisibility_consistent_loop_detector}\n"
+         "  verifier: {component: " +
+         verifier +
+         "}\n"
+         "  graph_optimizer: {component: ceres_essential_graph_optimizer}\n";
+}
+
 TEST(DescriptorContract, TheLoopClosingGroupChecksItsVerifier) {
   const ComponentRegistry registry = registryWithRefusingComponents();
-  const std::string section =
-      "loop_closing:\n"
-      "  vocabulary: {component: incremental_vocabulary}\n"
-      "  database: {component: inverted_index_keyframe_database}\n"
-      "  detector: {component: covisibility_consistent_loop_detector}\n"
-      "  verifier: {component: binary512_verifier}\n"
-      "  graph_optimizer: {component: ceres_essential_graph_optimizer}\n";
-  Composition composition = Composition::parse(section);
+  Composition composition =
+      Composition::parse(loopClosingSection("incremental_vocabulary", "binary512_verifier"));
   const std::string message =
       refusal([&] { LoopClosingSlots::fromComposition(composition, registry, kOrbDescriptorKind); });
   EXPECT_NE(message.find("loop_closing.verifier (binary512_verifier) cannot take orb256"), std::string::npos)
       << message;
+}
+
+TEST(DescriptorContract, TheLoopClosingGroupChecksItsVocabulary) {
+  const ComponentRegistry registry = registryWithRefusingComponents();
+  Composition orb = Composition::parse(loopClosingSection("binary512_vocabulary", "rigid_loop_verifier"));
+  const std::string message =
+      refusal([&] { LoopClosingSlots::fromComposition(orb, registry, kOrbDescriptorKind); });
+  EXPECT_NE(message.find("loop_closing.vocabulary (binary512_vocabulary) cannot take orb256"),
+            std::string::npos)
+      << message;
+  Composition wide = Composition::parse(loopClosingSection("binary512_vocabulary", "rigid_loop_verifier"));
+  EXPECT_NO_THROW(LoopClosingSlots::fromComposition(wide, registry, testing::kBinary512));
 }
 
 }  // namespace
