@@ -6,7 +6,9 @@
 # deterministic mode, so two builds are compared on what they compute, not on how the machine was loaded; a
 # bare `--` runs modslam_run's default, paced).
 # The table: frames with a pose, keyframes, loops closed, final and online ATE RMSE (SE3; Sim3 for KITTI,
-# whose ground truth disagrees with its images in scale by about 5%), each the median over the repeats.
+# whose ground truth disagrees with its images in scale by about 5%), the features and tracking stages' p50,
+# each the median over the repeats. The ORB-SLAM2 composition runs with ORB and, on the synthetic loop and
+# 7-Scenes, with the BRISK and AKAZE extractors (one slot swapped).
 # Usage: [REPEATS=N] [ONLY=regex] bench/accuracy_suite.sh [BUILD_DIR] [OUT_DIR] [-- modslam_run flags...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -42,7 +44,15 @@ if "$bin/modslam_synth" --help | grep -q -- --movers; then
 else
   echo "note: this build's modslam_synth cannot render moving objects; skipping synthetic_movers"
 fi
-if [ -d "$shared/7scenes_tsdf1000" ]; then runs+=("7scenes|bringup/config/7scenes.yaml|$shared/7scenes_tsdf1000|se3")
+# The same composition with the other extractors (one slot swapped), beside ORB's rows.
+if [ -f bringup/config/synthetic_rgbd_brisk.yaml ]; then
+  runs+=("synthetic_loop_brisk|bringup/config/synthetic_rgbd_brisk.yaml|$(synthetic loop_noise1 --trajectory loop --noise 1)|se3")
+  runs+=("synthetic_loop_akaze|bringup/config/synthetic_rgbd_akaze.yaml|$(synthetic loop_noise1 --trajectory loop --noise 1)|se3")
+fi
+if [ -d "$shared/7scenes_tsdf1000" ]; then
+  runs+=("7scenes|bringup/config/7scenes.yaml|$shared/7scenes_tsdf1000|se3")
+  [ -f bringup/config/7scenes_brisk.yaml ] &&
+    runs+=("7scenes_brisk|bringup/config/7scenes_brisk.yaml|$shared/7scenes_tsdf1000|se3")
 else echo "note: $shared/7scenes_tsdf1000 not found; skipping the real RGB-D clip"; fi
 if [ -d "$shared/euroc_v101_micro" ]; then runs+=("euroc|bringup/config/euroc.yaml|$shared/euroc_v101_micro|se3")
 else echo "note: $shared/euroc_v101_micro not found; skipping the real stereo clip"; fi
@@ -78,8 +88,8 @@ python3 - "$out" "$repeats" "${flags[*]:-}" "${selected[@]}" <<'PY'
 import json, statistics, sys
 out, repeats, flags = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 print(f"modslam_run {flags or '(default: paced)'}; median of {repeats} run(s)")
-print(f"| sequence | frames with a pose | keyframes | loops | final ATE cm | online ATE cm |")
-print(f"|---|---|---|---|---|---|")
+print(f"| sequence | frames with a pose | keyframes | loops | final ATE cm | online ATE cm | features p50 ms | tracking p50 ms |")
+print(f"|---|---|---|---|---|---|---|---|")
 def load(path):
     try:
         return json.load(open(path))
@@ -96,11 +106,13 @@ for run in sys.argv[4:]:
             continue
         rows.append((t["frames_tracked"], t["frames_submitted"], t["keyframes"], t["counters"]["loops_closed"],
                      100 * final["ate_rmse_m"] if final else float("nan"),
-                     100 * online["ate_rmse_m"] if online else float("nan")))
+                     100 * online["ate_rmse_m"] if online else float("nan"),
+                     t["summary_ms"].get("features", {}).get("p50_ms", float("nan")),
+                     t["summary_ms"].get("tracking", {}).get("p50_ms", float("nan"))))
     if not rows:
-        print(f"| {name} | run failed | | | | |")
+        print(f"| {name} | run failed | | | | | | |")
         continue
     med = lambda k: statistics.median(row[k] for row in rows)
     tag = " (Sim3)" if alignment == "sim3" else ""
-    print(f"| {name} | {med(0):.0f} / {med(1):.0f} | {med(2):.0f} | {med(3):.0f} | {med(4):.2f}{tag} | {med(5):.2f}{tag} |")
+    print(f"| {name} | {med(0):.0f} / {med(1):.0f} | {med(2):.0f} | {med(3):.0f} | {med(4):.2f}{tag} | {med(5):.2f}{tag} | {med(6):.2f} | {med(7):.2f} |")
 PY

@@ -33,9 +33,7 @@
 //
 // Immutable after construction: extract(), learn() and every const method may run from any number of
 // threads at once, and version() shares the vocabulary's tree instead of copying it.
-// Measured (Release, AMD EPYC, 2 shared cores; 1000 7-Scenes ORB descriptors): extract + bagOfWords
-// 0.15 ms with the shared k=9 L=3 vocabulary, 0.47 ms with a trained k=10 L=5 one (88.5k words) and 0.91 ms
-// with a trained k=10 L=6 one (278k words); loading that one's text file takes 0.6-0.7 s.
+// A word costs one descent: L levels of k centroid distances per feature, whatever the number of words.
 #pragma once
 
 #include <cstdint>

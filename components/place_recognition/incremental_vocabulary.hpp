@@ -39,7 +39,7 @@
 // max_checks words, bounded whatever the number of words; memory about 70 bytes per word.
 //
 // Why: the previous multi-index hashing index assumed uniformly distributed substrings; ORB's are not, so
-// its buckets grew with the vocabulary (100 ms per keyframe at 58k words). A tree adapts to the descriptor
+// its buckets, and its time per keyframe, grew with the vocabulary. A tree adapts to the descriptor
 // distribution by construction, and growing it leaf by leaf needs no rebuild. branching 16 and leaf_size
 // 128 keep it 3-4 levels deep at 100k words, with leaves of ~20 words, so the budget visits about a dozen
 // neighbouring leaves. Every word lies on the greedy path of its own descriptor (centroids never move;
@@ -49,9 +49,9 @@
 // word or none (extract), or (learn) creates a near-duplicate word. Binary k-medians clusters separate ORB
 // descriptors poorly (a centroid is ~90-110 bits from its words), so recall per check is modest; tried and
 // rejected: covering-radius pruning (and with it an exact mode) prunes almost nothing in 256-bit space
-// (exact search cost as much as brute force: 28 ms per keyframe at 14k words), and 2 or 4 trees with other
+// (exact search cost as much as brute force), and 2 or 4 trees with other
 // seeds searched together gave the same recall per millisecond as one tree with more checks. Raise
-// max_checks to trade time for recall (figures below). Ties between words at the same distance go to the
+// max_checks to trade time for recall (bench/place_recognition_bench times learning and queries). Ties between words at the same distance go to the
 // smaller word id among the words compared.
 //
 // Versions (as VisualVocabulary requires): learn() is for one writer thread and no other method may run
@@ -60,23 +60,6 @@
 // copied on write, about a few hundred leaves per learnt keyframe) and copies the document frequencies
 // (4 bytes per word), so publishing one per keyframe costs far less than learning it.
 //
-// Measured (Release, AMD EPYC, 2 cores shared with other work; 7-Scenes ORB features, orb_extractor 1000
-// features, 8 levels, scale 1.2, FAST 20/7, every third of 1000 frames as a keyframe; defaults; recall
-// against a brute-force scan of the same vocabulary, measured on every tenth keyframe before learning it):
-//   keyframes  words (at 300)  learn+bow per keyframe (median / max of the last 25)
-//   50         16.2k           2.07 / 2.81 ms
-//   150        42.5k           2.77 / 3.31 ms
-//   300        78.9k           2.34 / 3.67 ms
-//   a query (the 34 unlearned keyframes 300-333) extract + bagOfWords: median 2.11 ms, max 2.49 ms.
-//   Recall (30k queries, 25k with a word within 50 bits): the returned word is at the true nearest distance
-//   for 59% (true nearest at 0-20 bits: 73%, 21-35: 63%, 36-50: 56%); some word within 50 bits is returned
-//   for 86% (so 14% of such learned descriptors make a near-duplicate word; a missed nearest is on average
-//   7.5 bits farther). The duplicates are why 300 keyframes make 79k words, not the ~70k of a better search.
-//   max_checks 128: 1.90 ms at 300 keyframes (88.9k words), query 1.47 ms, recall 49% (any word 81%);
-//   max_checks 512: 3.67 ms (69.9k words), query 3.49 ms, recall 72% (any word 91%; 0-20 bits: 85%).
-//   Synthetic clustered data (the unit test, 20k words): 83% of queries 0-20 bits from a word, 63% of those
-//   21-50 bits, get the nearest word.
-// The multi-index hashing index this replaces took 15 ms at 24k words and 100 ms at 58k on the same data.
 #pragma once
 
 #include <cstdint>
