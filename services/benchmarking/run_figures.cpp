@@ -66,7 +66,7 @@ const nlohmann::json& jsonAt(const nlohmann::json& j, std::initializer_list<cons
 const std::vector<StageDescription>& reportedStages() {
   static const std::vector<StageDescription> stages = {
       {"transport", "dds: sensor publish -> frame taken by modslamd's reader (DDS alone)"},
-      {"features", "F: ORB extraction and depth / stereo association"},
+      {"features", "F: feature extraction (the extractor slot) and depth / stereo association"},
       {"matching", "C2: projection matching (last frame and local map), the matcher slot alone"},
       {"pose_optimisation", "X: pose-only optimisation (motion and local map), the optimiser slot alone"},
       {"motion_tracking", "C2 + X against the last frame (or relocalisation), whole stage"},
