@@ -51,8 +51,8 @@
 // rejected: covering-radius pruning (and with it an exact mode) prunes almost nothing in 256-bit space
 // (exact search cost as much as brute force), and 2 or 4 trees with other
 // seeds searched together gave the same recall per millisecond as one tree with more checks. Raise
-// max_checks to trade time for recall (bench/place_recognition_bench times learning and queries). Ties between words at the same distance go to the
-// smaller word id among the words compared.
+// max_checks to trade time for recall (bench/place_recognition_bench times learning and queries). Ties
+// between words at the same distance go to the smaller word id among the words compared.
 //
 // Versions (as VisualVocabulary requires): learn() is for one writer thread and no other method may run
 // during it; version() hands out an immutable copy of the words as they are, which any thread may read.

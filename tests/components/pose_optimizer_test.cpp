@@ -1,4 +1,3 @@
-#include "components/features/orb_descriptor.hpp"
 #include "components/tracking/pose_optimizer.hpp"
 
 #include <cmath>
@@ -8,6 +7,7 @@
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
 
+#include "components/features/orb_descriptor.hpp"
 #include "core/composition/component_registry.hpp"
 
 namespace modslam {

@@ -1,4 +1,3 @@
-#include "components/features/orb_descriptor.hpp"
 #include "components/features/rgbd_depth_association.hpp"
 
 #include <algorithm>
@@ -14,6 +13,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "components/features/orb_descriptor.hpp"
 #include "components/features/orb_extractor.hpp"
 #include "core/composition/component_registry.hpp"
 

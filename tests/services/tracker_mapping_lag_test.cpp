@@ -46,7 +46,8 @@ TrackedRun track(const Dataset& dataset, std::size_t frames, std::size_t lag) {
   Parameters mapping_parameters = composition.settings("mapping");
   const MappingSettings mapping_settings = MappingSettings::fromParameters(mapping_parameters);
 
-  MappingSlots mapping_slots = MappingSlots::fromComposition(composition, registry, kOrbDescriptorKind, /*insertion_only=*/true);
+  MappingSlots mapping_slots =
+      MappingSlots::fromComposition(composition, registry, kOrbDescriptorKind, /*insertion_only=*/true);
   const auto store = mapping_slots.store;
   BoundedQueue<MapChange> keyframes(64, OverflowPolicy::kBlock);
   IdAllocator<SampleId> sample_ids;
