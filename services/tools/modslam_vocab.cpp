@@ -4,7 +4,8 @@
 //                       [--seed 1]
 //   modslam_vocab info FILE
 // Training extracts features with whichever extractor the composition's tracking.extractor slot selects, with
-// its parameters (default bringup/compositions/orbslam2.yaml: ORB, 1000 features, 8 levels, scale 1.2), so
+// its parameters (without --config: orb_extractor with its defaults, which the shipped ORB-SLAM2 composition
+// uses too: 1000 features, 8 levels, scale 1.2; the tool runs from any directory), so
 // the vocabulary matches the descriptors the pipeline quantises, whatever their kind. It writes ORB-SLAM2's
 // text format (ORBvoc.txt layout) with as many descriptor fields per node as the extractor's descriptors have
 // bytes, which dbow2_vocabulary loads and checks against the extractor's kind at start-up.
@@ -68,7 +69,10 @@ int train(const std::vector<std::string>& image_arguments, const std::string& ou
   const auto start = std::chrono::steady_clock::now();
   const std::vector<std::filesystem::path> images = collectImages(image_arguments);
   if (images.empty()) throw std::runtime_error("no png/jpg images found");
-  modslam::Composition composition = modslam::Composition::load(config);
+  modslam::Composition composition =
+      config.empty() ? modslam::Composition::parse("tracking: {extractor: {component: orb_extractor}}",
+                                                   "the default extractor")
+                     : modslam::Composition::load(config);
   const auto extractor = modslam::builtinComponents().create<modslam::FComponent<modslam::ImageFeatureInput>>(
       composition.slot("tracking", "extractor"));
   // The kind the extractor names, else (an extractor that names none) the kind of its first feature set;
@@ -82,7 +86,8 @@ int train(const std::vector<std::string>& image_arguments, const std::string& ou
     const modslam::FeatureSet features = extractor->extract(modslam::ImageFeatureInput{grey, nullptr});
     if (!kind) kind = features.descriptor_kind;
     if (!kind->binary())
-      throw std::runtime_error(config + ": tracking.extractor produces " + modslam::describe(*kind) +
+      throw std::runtime_error((config.empty() ? std::string("the default extractor") : config) +
+                               ": tracking.extractor produces " + modslam::describe(*kind) +
                                "; a vocabulary is trained on binary descriptors");
     if (features.descriptor_kind != *kind)
       throw std::runtime_error(image.string() + ": the extractor produced " +
@@ -126,7 +131,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> images;
   std::string out;
   modslam::VocabularyTrainingOptions options;
-  std::string config = "bringup/compositions/orbslam2.yaml";
+  std::string config;  // empty: orb_extractor with its defaults
   train_command->add_option("--images", images, "Image files or directories (searched recursively)")
       ->required();
   train_command->add_option("--out", out, "Output vocabulary file (text format)")->required();
@@ -134,7 +139,7 @@ int main(int argc, char** argv) {
   train_command->add_option("--levels", options.levels, "Depth of the tree")->check(CLI::Range(1, 10));
   train_command->add_option("--config", config,
                             "Composition whose tracking.extractor (component and parameters) extracts the "
-                            "training descriptors");
+                            "training descriptors (default: orb_extractor with its default parameters)");
   train_command->add_option("--seed", options.seed, "Seed of the k-means++ draws");
 
   CLI::App* info_command = app.add_subcommand("info", "Print k, L and the word count of a vocabulary file");
