@@ -42,9 +42,9 @@ DescriptorKind extractorDescriptors(Composition& composition, const ComponentReg
 
 // Read (and so checked) even when the overrides leave loop closing out.
 std::optional<LoopClosingSlots> loopClosingSlots(Composition& composition, const ComponentRegistry& registry,
+                                                 const DescriptorKind& descriptors,
                                                  const PipelineOverrides& overrides) {
-  auto slots =
-      LoopClosingSlots::fromComposition(composition, registry, extractorDescriptors(composition, registry));
+  auto slots = LoopClosingSlots::fromComposition(composition, registry, descriptors);
   if (overrides.without_loop_closing) slots.reset();
   return slots;
 }
@@ -93,11 +93,16 @@ SlamPipeline::Configuration SlamPipeline::configure(Composition& composition,
 
 SlamPipeline::SlamPipeline(Composition& composition, const ComponentRegistry& registry,
                            const CameraCalibration& calibration, const PipelineOverrides& overrides)
+    : SlamPipeline(composition, registry, calibration, overrides,
+                   extractorDescriptors(composition, registry)) {}
+
+SlamPipeline::SlamPipeline(Composition& composition, const ComponentRegistry& registry,
+                           const CameraCalibration& calibration, const PipelineOverrides& overrides,
+                           const DescriptorKind& descriptors)
     : SlamPipeline(
           composition, registry, calibration, configure(composition, overrides),
-          MappingSlots::fromComposition(composition, registry, extractorDescriptors(composition, registry),
-                                        overrides.insertion_only_mapping),
-          loopClosingSlots(composition, registry, overrides)) {}
+          MappingSlots::fromComposition(composition, registry, descriptors, overrides.insertion_only_mapping),
+          loopClosingSlots(composition, registry, descriptors, overrides)) {}
 
 SlamPipeline::SlamPipeline(Composition& composition, const ComponentRegistry& registry,
                            const CameraCalibration& calibration, const Configuration& c,

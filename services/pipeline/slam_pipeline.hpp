@@ -127,6 +127,11 @@ class SlamPipeline {
     bool sequential = false;
   };
   static Configuration configure(Composition& composition, const PipelineOverrides& overrides);
+  // `descriptors`: the tracking extractor's kind, read once for the mapping and loop-closing groups'
+  // contract.
+  SlamPipeline(Composition& composition, const ComponentRegistry& registry,
+               const CameraCalibration& calibration, const PipelineOverrides& overrides,
+               const DescriptorKind& descriptors);
   SlamPipeline(Composition& composition, const ComponentRegistry& registry,
                const CameraCalibration& calibration, const Configuration& configuration,
                MappingSlots mapping_slots, std::optional<LoopClosingSlots> loop_slots);
