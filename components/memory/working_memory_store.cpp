@@ -51,7 +51,8 @@ void erasePoints(const Keyframe& keyframe, PointEditor& points) {
     if (id.valid()) points.erase(id);
 }
 
-// The location as a keyframe observing its own points; `parent` is the spanning-tree parent.
+// The location as a keyframe observing its own points, the points written at its current pose;
+// `parent` is the spanning-tree parent.
 void putKeyframe(const MemoryLocation& location, SampleId parent, KeyframeEditor& keyframes,
                  PointEditor& points) {
   if (const auto previous = keyframes.get(location.sample.id)) erasePoints(*previous, points);
@@ -74,6 +75,32 @@ void putKeyframe(const MemoryLocation& location, SampleId parent, KeyframeEditor
   keyframes.set(location.sample.id, std::move(keyframe));
 }
 
+// The keyframe with the location's sample as now (weight, bag) but the pose its points were written at, so
+// that the keyframe and its points stay one rigid body.
+void updateKeyframe(const MemoryLocation& location, SampleId parent, const Keyframe& previous,
+                    KeyframeEditor& keyframes) {
+  auto keyframe = std::make_shared<Keyframe>(previous);
+  const SE3 written = previous.sample.T_world_camera;
+  keyframe->sample = location.sample;
+  keyframe->sample.T_world_camera = written;
+  keyframe->parent = parent;
+  keyframes.set(location.sample.id, std::move(keyframe));
+}
+
+// An upper bound of how far any of the location's points moves from pose `from` to pose `to`: a point p
+// moves by |dt + (dR - I) p| <= |dt| + angle(dR) |p|.
+double largestPointMotion(const SE3& from, const SE3& to, double farthest_point) {
+  const SE3 delta = to * from.inverse();
+  return delta.translation().norm() + Eigen::AngleAxisd(delta.rotation()).angle() * farthest_point;
+}
+
+double farthestPoint(const MemoryLocation& location) {
+  double farthest = 0;
+  for (const auto& [feature, point] : location.points_camera)
+    farthest = std::max(farthest, point.norm());
+  return farthest;
+}
+
 bool sameLink(const MemoryLink& link, SampleId from, SampleId to) {
   return link.from == from && link.to == to;
 }
@@ -88,9 +115,16 @@ WorkingMemory emptyMemory(std::shared_ptr<const Versioned<KeyframeMap>> map) {
 }
 }  // namespace
 
-WorkingMemoryStore::WorkingMemoryStore() : snapshots_(emptyMemory(maps_.latest())) {}
+WorkingMemoryStore::WorkingMemoryStore() : WorkingMemoryStore(Options{}) {}
 
-WorkingMemoryStore::WorkingMemoryStore(Parameters&) : WorkingMemoryStore() {}
+WorkingMemoryStore::WorkingMemoryStore(const Options& options)
+    : options_(options), snapshots_(emptyMemory(maps_.latest())) {
+  if (!(options_.point_tolerance_m >= 0))
+    throw ConfigError("working_memory_store.point_tolerance_m: must be >= 0 (metres)");
+}
+
+WorkingMemoryStore::WorkingMemoryStore(Parameters& parameters)
+    : WorkingMemoryStore(Options{parameters.get<double>("point_tolerance_m", Options{}.point_tolerance_m)}) {}
 
 void WorkingMemoryStore::apply(const WorkingMemoryChange& change) {
   const auto previous = snapshots_.latest();
@@ -116,7 +150,8 @@ void WorkingMemoryStore::apply(const WorkingMemoryChange& change) {
       log::get("memory")->warn("location {} has {} points; working memory keeps {}",
                                location->sample.id.value, location->points_camera.size(), kPointsPerLocation);
     memory.locations[location->sample.id] = location;
-    retired.erase(location->sample.id);  // a retrieved location is in working memory again
+    retired.erase(location->sample.id);          // a retrieved location is in working memory again
+    points_written_.erase(location->sample.id);  // its points are written anew
     rewrite.insert(location->sample.id);
   }
   for (const SampleId id : change.weight_increments)
@@ -144,10 +179,20 @@ void WorkingMemoryStore::apply(const WorkingMemoryChange& change) {
   for (const SampleId id : rewrite) {
     const auto it = memory.locations.find(id);
     if (it == memory.locations.end()) continue;
+    const MemoryLocation& location = *it->second;
     // The spanning-tree parent: the previous location stored (the odometry chain).
     const auto older = std::make_reverse_iterator(it);
     const SampleId parent = older == memory.locations.rend() ? SampleId() : older->first;
-    putKeyframe(*it->second, parent, keyframes, points);
+    const auto previous = keyframes.get(id);
+    const auto written = points_written_.find(id);
+    if (previous && written != points_written_.end() &&
+        largestPointMotion(written->second.pose, location.sample.T_world_camera,
+                           written->second.farthest_point) <= options_.point_tolerance_m) {
+      updateKeyframe(location, parent, *previous, keyframes);
+      continue;
+    }
+    putKeyframe(location, parent, keyframes, points);
+    points_written_[id] = {location.sample.T_world_camera, farthestPoint(location)};
   }
 
   for (const SampleId id : change.removals) {
@@ -166,6 +211,7 @@ void WorkingMemoryStore::apply(const WorkingMemoryChange& change) {
     }
     if (const auto keyframe = keyframes.get(id)) erasePoints(*keyframe, points);
     keyframes.erase(id);
+    points_written_.erase(id);
     memory.locations.erase(it);
     std::erase_if(memory.links, [&](const MemoryLink& l) { return l.from == id || l.to == id; });
   }

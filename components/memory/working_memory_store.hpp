@@ -12,9 +12,18 @@
 //               A removed (transferred) location is kept as a retired keyframe relative to the nearest newer
 //               location still in working memory (else the nearest older): its final pose follows that
 //               location's later corrections.
-//   parameters: none.
+//               A location whose pose changes (pose graph) has its keyframe and points rewritten only when
+//               some point would move more than point_tolerance_m from where it was last written (a bound
+//               from the pose change and the farthest point); until then the keyframe keeps the pose its
+//               points were written at, so keyframe and points stay one rigid body (what loop verification
+//               measures between two keyframes is exact) and only their place in the world lags, by at
+//               most the tolerance. A loop nudges every location by a fraction of a millimetre; rewriting
+//               all of their ~1000 points each time was most of an iteration once working memory was full.
+//   parameters: point_tolerance_m (0.001): how far a keyframe's points may lag its location's optimised
+//               pose; 0 rewrites on every pose change.
 #pragma once
 
+#include <map>
 #include <memory>
 
 #include "components/memory/memory_location.hpp"
@@ -31,7 +40,13 @@ class WorkingMemoryStore : public WorkingMemoryStorage {
   // Landmark ids per location: a location keeps at most this many points (more are dropped, logged).
   static constexpr std::uint64_t kPointsPerLocation = 8192;
 
+  struct Options {
+    double point_tolerance_m = 0.001;
+  };
+
   WorkingMemoryStore();
+  // Both throw ConfigError for a negative point_tolerance_m.
+  explicit WorkingMemoryStore(const Options& options);
   explicit WorkingMemoryStore(Parameters& parameters);
 
   void apply(const WorkingMemoryChange& change) override;
@@ -40,6 +55,14 @@ class WorkingMemoryStore : public WorkingMemoryStorage {
   static void registerWith(ComponentRegistry& registry);
 
  private:
+  // Where a location's points were written in the map view: the pose, and its farthest point's distance.
+  struct PointsWritten {
+    SE3 pose;
+    double farthest_point = 0;
+  };
+
+  Options options_;
+  std::map<SampleId, PointsWritten> points_written_;  // the writer's own state, per working-memory location
   // The map views first: version 0 of working memory already holds the (empty) map of version 0, so a
   // reader never finds a working memory without its map.
   VersionedSnapshot<KeyframeMap> maps_;

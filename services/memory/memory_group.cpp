@@ -85,7 +85,7 @@ void MemoryGroup::process(const LocationCandidate& candidate) {
     change.weight_increments.push_back(previous->sample.id);
     change.merges.push_back({location->sample.id, previous->sample.id,
                              previous->sample.T_world_camera.inverse() * location->sample.T_world_camera});
-    slots_.working_memory->apply(change);
+    applyToWorkingMemory(change, report);
   } else {
     if (previous && previous->sample.odometry && location->sample.odometry) {
       MemoryLink link;
@@ -102,7 +102,7 @@ void MemoryGroup::process(const LocationCandidate& candidate) {
     for (const auto& [id, stored] : memory->value.locations)
       change.bags.push_back({id, slots_.vocabulary->bagOfWords(*stored->sample.features)});
     report.words_ms += millisecondsSince(step);
-    slots_.working_memory->apply(change);
+    applyToWorkingMemory(change, report);
 
     // C6: the Bayes filter's hypothesis over working memory.
     step = Clock::now();
@@ -125,12 +125,14 @@ void MemoryGroup::process(const LocationCandidate& candidate) {
     }
 
     // DM: what to retrieve for the hypothesis and what to transfer.
+    step = Clock::now();
     const auto long_term = slots_.long_term_memory->snapshot();
     const DataSetChange management = slots_.memory_manager->decide(
         {&memory->value, &long_term->value, location->sample.id,
          report.highest_hypothesis.valid() ? std::optional<SampleId>(report.highest_hypothesis)
                                            : std::nullopt,
          millisecondsSince(start)});
+    report.management_ms = millisecondsSince(step);
     retrieve(management.retrieve_from_long_term, report);
 
     if (hypothesis) {
@@ -165,7 +167,7 @@ void MemoryGroup::retrieve(const std::vector<SampleId>& ids, MemoryIterationRepo
     removed.retrieved.push_back(r.location->sample.id);
     retrieved_.push_back(r.location->sample.id);
   }
-  slots_.working_memory->apply(change);
+  applyToWorkingMemory(change, report);
   slots_.long_term_memory->apply(removed);
   report.retrieved = loaded.size();
   report.retrieval_ms = millisecondsSince(step);
@@ -189,7 +191,7 @@ void MemoryGroup::transfer(const std::vector<SampleId>& ids, MemoryIterationRepo
                     [&](SampleId id) { return touches(link, id); }))
       stored.links.push_back(link);
   slots_.long_term_memory->apply(stored);
-  slots_.working_memory->apply(change);
+  applyToWorkingMemory(change, report);
   report.transferred = change.removals.size();
   report.transfer_ms = millisecondsSince(step);
 }
@@ -214,7 +216,7 @@ bool MemoryGroup::closeLoop(SampleId current, SampleId candidate, bool retrieved
   report.loop_inliers = static_cast<int>(loop.weight);
   WorkingMemoryChange link;
   link.added_links.push_back(loop);
-  slots_.working_memory->apply(link);
+  applyToWorkingMemory(link, report);
 
   // OE: the pose graph with the new link; the oldest location in working memory holds the gauge.
   step = Clock::now();
@@ -229,7 +231,7 @@ bool MemoryGroup::closeLoop(SampleId current, SampleId candidate, bool retrieved
                                  [&](const MemoryLink& l) { return l.from == loop.from && l.to == loop.to; });
   for (const auto& [id, pose] : estimate.sample_poses)
     optimised.optimised_poses.push_back({id, pose});
-  slots_.working_memory->apply(optimised);
+  applyToWorkingMemory(optimised, report);
   if (!kept) {
     report.loop_refusal = "the pose graph rejected the loop link (error after optimisation too large)";
     return false;
@@ -240,6 +242,12 @@ bool MemoryGroup::closeLoop(SampleId current, SampleId candidate, bool retrieved
   log::get("memory")->info("loop closed: location {} <-> {} ({} inliers{})", current.value, candidate.value,
                            report.loop_inliers, retrieved ? ", retrieved from long-term memory" : "");
   return true;
+}
+
+void MemoryGroup::applyToWorkingMemory(const WorkingMemoryChange& change, MemoryIterationReport& report) {
+  const auto start = Clock::now();
+  slots_.working_memory->apply(change);
+  report.working_memory_ms += millisecondsSince(start);
 }
 
 std::vector<MemoryIterationReport> MemoryGroup::reports() const {

@@ -65,6 +65,8 @@ class MemoryGroup {
   bool closeLoop(SampleId current, SampleId candidate, bool retrieved, MemoryIterationReport& report);
   void retrieve(const std::vector<SampleId>& ids, MemoryIterationReport& report);
   void transfer(const std::vector<SampleId>& ids, MemoryIterationReport& report);
+  // Applies the change and adds its time to the report's working_memory_ms.
+  void applyToWorkingMemory(const WorkingMemoryChange& change, MemoryIterationReport& report);
 
   MemorySlots slots_;
   PinholeCamera camera_;

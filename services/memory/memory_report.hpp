@@ -15,7 +15,9 @@ struct MemoryIterationReport {
   // Wall time of the whole iteration and of its steps; CPU time of the memory thread for the iteration.
   double total_ms = 0, cpu_ms = 0;
   double words_ms = 0, rehearsal_ms = 0, detection_ms = 0, retrieval_ms = 0, verification_ms = 0,
-         optimisation_ms = 0, transfer_ms = 0;
+         optimisation_ms = 0, transfer_ms = 0, management_ms = 0;
+  // Time spent applying changes to working memory (its snapshot and keyframe-map view), within the steps.
+  double working_memory_ms = 0;
   bool merged = false;  // rehearsal merged the location into the previous one
   // Sizes after the iteration, and what memory management moved in it.
   std::size_t working_memory = 0, long_term_memory = 0, transferred = 0, retrieved = 0;

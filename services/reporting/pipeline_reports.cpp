@@ -157,6 +157,8 @@ nlohmann::json memoryJson(const std::vector<MemoryIterationReport>& memory) {
          {"verification_ms", m.verification_ms},
          {"optimisation_ms", m.optimisation_ms},
          {"transfer_ms", m.transfer_ms},
+         {"management_ms", m.management_ms},
+         {"working_memory_ms", m.working_memory_ms},
          {"merged", m.merged},
          {"working_memory", m.working_memory},
          {"long_term_memory", m.long_term_memory},

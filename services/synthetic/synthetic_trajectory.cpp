@@ -102,19 +102,28 @@ std::string trajectoryKindName(TrajectoryKind kind) {
   throw std::invalid_argument("invalid trajectory kind");
 }
 
-Trajectory makeSyntheticTrajectory(TrajectoryKind kind, int frames, double fps, int laps) {
+Trajectory makeSyntheticTrajectory(TrajectoryKind kind, int frames, double fps, int laps,
+                                   double dwell_seconds) {
   if (frames < 2) throw std::invalid_argument("a synthetic trajectory needs at least 2 frames");
   if (laps < 1) throw std::invalid_argument("a synthetic trajectory needs at least one lap");
   if (laps > 1 && kind != TrajectoryKind::kLoop && kind != TrajectoryKind::kFigure8)
     throw std::invalid_argument("only the closed paths (loop, figure8) can be flown more than once");
   if (!(fps > 0) || !std::isfinite(fps)) throw std::invalid_argument("frame rate must be positive");
+  const double lap_seconds = (frames - 1) / fps / laps;
+  const double dwell = dwell_seconds / lap_seconds;  // the fraction of each lap held still
+  if (!(dwell >= 0) || !(dwell < 0.5))
+    throw std::invalid_argument("the dwell must be >= 0 s and under half a lap (" +
+                                std::to_string(lap_seconds / 2) + " s)");
+  if (dwell > 0 && kind != TrajectoryKind::kLoop && kind != TrajectoryKind::kFigure8)
+    throw std::invalid_argument("only the closed paths (loop, figure8) can dwell at their start");
   Trajectory trajectory;
   trajectory.reserve(frames);
   for (int i = 0; i < frames; ++i) {
     const double stamp = i / fps;
     // The lap's parameter in [0, 1]; a closed path's pose at 1 is its pose at 0, so laps join seamlessly.
     const double laps_done = static_cast<double>(i) * laps / (frames - 1);
-    const double s = i == frames - 1 ? 1.0 : laps_done - std::floor(laps_done);
+    const double lap_fraction = i == frames - 1 ? 1.0 : laps_done - std::floor(laps_done);
+    const double s = lap_fraction < dwell ? 0.0 : (lap_fraction - dwell) / (1 - dwell);
     SE3 pose;
     switch (kind) {
       case TrajectoryKind::kLoop:

@@ -24,6 +24,12 @@ std::string trajectoryKindName(TrajectoryKind kind);
 // `frames` poses (at least 2) of T_world_camera, stamps 0, 1/fps, 2/fps, ... With `laps` > 1 the path is
 // flown that many times over the frames (each lap of frames / laps poses, at the speeds of one lap), so a
 // long sequence revisits every place: loop and figure8 are closed paths, line and shake are not, and refuse.
-Trajectory makeSyntheticTrajectory(TrajectoryKind kind, int frames, double fps, int laps = 1);
+// `dwell_seconds` > 0 holds the camera still at the path's start for that long at the start of every lap
+// (a robot waiting at its dock), and flies the rest of the lap correspondingly faster: the frames a
+// memory-managed SLAM merges by rehearsal into one heavy location that stays in working memory. Throws
+// std::invalid_argument for a dwell that is negative or not under half a lap, or on a path that is not
+// closed.
+Trajectory makeSyntheticTrajectory(TrajectoryKind kind, int frames, double fps, int laps = 1,
+                                   double dwell_seconds = 0);
 
 }  // namespace modslam::synthetic

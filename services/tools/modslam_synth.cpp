@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 1;
   double fps = 30.0;
   int movers = 0, laps = 1;
+  double dwell = 0;
   std::uint64_t mover_seed = 1;
   app.add_option("--out", out, "Output directory (created if missing)")->required();
   app.add_option("--frames", frames, "Number of frames")->check(CLI::Range(2, 1000000));
@@ -36,6 +37,9 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"loop", "line", "figure8", "shake"}));
   app.add_option("--laps", laps, "Fly the (closed) path this many times over the frames")
       ->check(CLI::Range(1, 10000));
+  app.add_option("--dwell", dwell,
+                 "Seconds the camera holds still at the (closed) path's start at the start of every lap")
+      ->check(CLI::Range(0.0, 1e6));
   app.add_flag("--stereo", stereo, "Rectified stereo pair (EuRoC layout) instead of RGB-D (TUM layout)");
   app.add_option("--noise", noise, "Noise level scaling pixel and depth noise; 0 = exact")
       ->check(CLI::Range(0.0, 100.0));
@@ -49,7 +53,7 @@ int main(int argc, char** argv) {
   try {
     const auto start = std::chrono::steady_clock::now();
     const modslam::Trajectory trajectory =
-        makeSyntheticTrajectory(parseTrajectoryKind(trajectory_name), frames, fps, laps);
+        makeSyntheticTrajectory(parseTrajectoryKind(trajectory_name), frames, fps, laps, dwell);
     const TexturedRoomScene scene(seed);
     SequenceOptions options;
     options.noise_level = noise;

@@ -91,6 +91,51 @@ TEST(WorkingMemoryStore, OptimisedPosesMoveTheirPointsAndWeightsRise) {
   EXPECT_EQ(memory->value.locations.at(SampleId(0)).get(), insert.insertions[0].get());
 }
 
+TEST(WorkingMemoryStore, PointsLagAPoseChangeByAtMostTheTolerance) {
+  WorkingMemoryStore store(WorkingMemoryStore::Options{0.001});
+  WorkingMemoryChange insert;
+  insert.insertions = {location(0, at(0))};
+  store.apply(insert);
+  const auto pointOf = [&](const WorkingMemory& memory) {
+    const KeyframeMap& map = memory.map->value;
+    return map.points.find((*map.keyframes.find(SampleId(0))->landmarks)[2])->landmark.position_world;
+  };
+  const auto rotated = [](double angle, double x) {
+    return SE3(Eigen::Quaterniond(Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitY())),
+               Eigen::Vector3d(x, 0, 0));
+  };
+  const Eigen::Vector3d written = pointOf(store.snapshot()->value);
+
+  // 0.2 mm and 0.1 mrad (0.2 mm at the 2 m point): within the tolerance, so the point stays where it was
+  // written and so does its keyframe (one rigid body); the weight is the location's.
+  WorkingMemoryChange nudge;
+  nudge.optimised_poses = {{SampleId(0), rotated(1e-4, 2e-4)}};
+  nudge.weight_increments = {SampleId(0)};
+  store.apply(nudge);
+  auto memory = store.snapshot();
+  EXPECT_EQ(pointOf(memory->value), written);
+  const Keyframe* keyframe = memory->value.map->value.keyframes.find(SampleId(0));
+  EXPECT_EQ(keyframe->sample.T_world_camera.translation(), Eigen::Vector3d::Zero());
+  EXPECT_DOUBLE_EQ(keyframe->sample.weight, 1.0);
+  EXPECT_EQ(memory->value.location(SampleId(0))->sample.T_world_camera.translation(),
+            Eigen::Vector3d(2e-4, 0, 0));
+
+  // A second nudge of the same size: together over the tolerance (measured from where the points were
+  // written, not from the last pose), so the points follow the pose exactly.
+  WorkingMemoryChange further;
+  further.optimised_poses = {{SampleId(0), rotated(3e-4, 6e-4)}};
+  store.apply(further);
+  memory = store.snapshot();
+  const Eigen::Vector3d expected = rotated(3e-4, 6e-4) * Eigen::Vector3d(0.2, 0, 2);
+  EXPECT_LT((pointOf(memory->value) - expected).norm(), 1e-12);
+  EXPECT_EQ(memory->value.map->value.keyframes.find(SampleId(0))->sample.T_world_camera.translation(),
+            Eigen::Vector3d(6e-4, 0, 0));
+}
+
+TEST(WorkingMemoryStore, ANegativeToleranceIsRefused) {
+  EXPECT_THROW(WorkingMemoryStore(WorkingMemoryStore::Options{-1}), ConfigError);
+}
+
 TEST(WorkingMemoryStore, ATransferredLocationFollowsTheNextLocationStillInMemory) {
   WorkingMemoryStore store;
   WorkingMemoryChange insert;

@@ -157,5 +157,27 @@ TEST(SyntheticTrajectory, LapsRepeatTheClosedPathAtOneLapsSpeed) {
   EXPECT_THROW(makeSyntheticTrajectory(TrajectoryKind::kLoop, 100, 30.0, 0), std::invalid_argument);
 }
 
+// A dwell holds the camera at the start for that long every lap, then flies the whole lap in what is left.
+TEST(SyntheticTrajectory, ADwellHoldsTheStartPoseAtEveryLap) {
+  const Trajectory one = makeSyntheticTrajectory(TrajectoryKind::kLoop, 601, 30.0);
+  // Two laps of 20 s, each starting with 5 s (150 frames) still; the path then takes 450 frames.
+  const Trajectory dwelling = makeSyntheticTrajectory(TrajectoryKind::kLoop, 1201, 30.0, 2, 5.0);
+  const auto same = [](const SE3& a, const SE3& b) {
+    return (a.translation() - b.translation()).norm() < 1e-9 &&
+           a.rotation().angularDistance(b.rotation()) < 1e-9;
+  };
+  for (const int lap : {0, 1}) {
+    for (int i = 0; i <= 150; ++i)
+      EXPECT_TRUE(same(dwelling[lap * 600 + i].T_world_camera, one[0].T_world_camera)) << lap << " " << i;
+    EXPECT_FALSE(same(dwelling[lap * 600 + 155].T_world_camera, one[0].T_world_camera));
+    // Half-way through the moving part is half-way round the path.
+    EXPECT_TRUE(same(dwelling[lap * 600 + 150 + 225].T_world_camera, one[300].T_world_camera)) << lap;
+  }
+  EXPECT_TRUE(same(dwelling.back().T_world_camera, one[0].T_world_camera));
+  EXPECT_THROW(makeSyntheticTrajectory(TrajectoryKind::kLoop, 1201, 30.0, 2, 10.0), std::invalid_argument);
+  EXPECT_THROW(makeSyntheticTrajectory(TrajectoryKind::kLoop, 1201, 30.0, 2, -1.0), std::invalid_argument);
+  EXPECT_THROW(makeSyntheticTrajectory(TrajectoryKind::kLine, 1201, 30.0, 1, 1.0), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace modslam::synthetic
