@@ -2,8 +2,10 @@
 // every frame gets a pose from odometry, the Bayes filter detects the return to the start and the verified
 // loop closes through the pose graph, the final trajectory is within 1 cm, and the long-term memory file is
 // a real SQLite database. Sequential, so the figures do not depend on the machine's load.
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -17,9 +19,11 @@
 namespace modslam {
 namespace {
 
-Composition rtabmapComposition() {
-  Composition composition = Composition::load(std::filesystem::path(MODSLAM_SOURCE_DIR) /
-                                              "bringup/config/synthetic_rgbd_rtabmap.yaml");
+const std::filesystem::path kRtabmapConfig =
+    std::filesystem::path(MODSLAM_SOURCE_DIR) / "bringup/config/synthetic_rgbd_rtabmap.yaml";
+
+Composition rtabmapComposition(const std::filesystem::path& config = kRtabmapConfig) {
+  Composition composition = Composition::load(config);
   composition.raw("camera");
   return composition;
 }
@@ -72,6 +76,57 @@ TEST(RtabmapComposition, SyntheticLoopEveryFramePosedLoopClosedWithinOneCentimet
   // Nothing was transferred without a memory limit, but the database exists with its tables.
   EXPECT_TRUE(std::filesystem::exists(database));
   EXPECT_EQ(countRows(database, "locations"), 0u);
+}
+
+// Memory management end to end: two laps of the loop, the camera still for 3 s at each lap's start, with
+// working memory limited to 24 locations, fewer than a lap's 35. The first lap's locations go to long-term
+// memory as the lap goes on, except the heavy one rehearsal made of the dwell; at the second lap's start the
+// Bayes filter's hypothesis is that location, its neighbours come back from long-term memory, and the loops
+// of the second lap close with them.
+TEST(RtabmapComposition, LoopsCloseWithLocationsRetrievedFromLongTermMemory) {
+  const auto dataset = openDataset(
+      testing::cachedSyntheticSequence("loop", 1200, false, 1.0, 0, 0, /*laps=*/2, /*dwell=*/3.0));
+  const auto config = std::filesystem::path(::testing::TempDir()) / "rtabmap_working_memory_24.yaml";
+  std::ofstream(config) << "extends: " << kRtabmapConfig.string() << "\n"
+                        << "memory: {memory_manager: {params: {max_working_memory: 24}}}\n";
+  Composition composition = rtabmapComposition(config);
+  DatasetRunOptions options;
+  options.sequential = true;
+  const auto database = std::filesystem::path(::testing::TempDir()) / "rtabmap_retrieval_ltm.db";
+  std::filesystem::remove(database);
+  options.long_term_memory_file = database.string();
+  const DatasetRunResult run =
+      runOnDataset(*dataset, composition, builtinComponents(), dataset->calibration(), options);
+
+  ASSERT_EQ(run.results.size(), dataset->size());
+  for (const TrackingResult& r : run.results)
+    EXPECT_TRUE(r.pose_valid) << "frame " << r.sequence << ": " << r.reason;
+  std::size_t merged = 0, transferred = 0, retrieved = 0, loops = 0, loops_retrieved = 0, largest = 0;
+  for (const MemoryIterationReport& m : run.memory) {
+    merged += m.merged;
+    transferred += m.transferred;
+    retrieved += m.retrieved;
+    loops += m.loop_closed;
+    loops_retrieved += m.loop_closed && m.loop_location_was_retrieved;
+    largest = std::max(largest, m.working_memory);
+  }
+  EXPECT_GE(merged, 5u) << "rehearsal did not merge the dwell's locations";
+  EXPECT_GT(transferred, 0u);
+  EXPECT_GT(retrieved, 0u);
+  EXPECT_GE(loops_retrieved, 1u) << "no loop closed with a retrieved location (" << loops << " loops)";
+  // The manager's bound (memory_manager.hpp): the larger of the limit and the locations it may not transfer,
+  // recent_kept + 2 + max_retrieved * (immunity_iterations + 1) = 10 + 2 + 2 * 11 = 34 with the defaults.
+  EXPECT_LE(largest, 34u);
+  EXPECT_EQ(countRows(database, "locations"), run.memory.back().long_term_memory);
+  EXPECT_GT(run.memory.back().long_term_memory, 0u);
+  const auto evaluation =
+      evaluateTrajectory(dataset->groundTruth(), run.final_trajectory, EvaluationOptions{});
+  EXPECT_EQ(evaluation.matched_poses, dataset->size());
+  EXPECT_LE(evaluation.ate_m.rmse, 0.010);
+  std::printf(
+      "rtabmap, working memory 24: final ATE %.3f cm, %zu transferred, %zu retrieved, %zu merged, "
+      "%zu loops (%zu with a retrieved location), working memory at most %zu\n",
+      100 * evaluation.ate_m.rmse, transferred, retrieved, merged, loops, loops_retrieved, largest);
 }
 
 }  // namespace
