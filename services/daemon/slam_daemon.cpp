@@ -106,6 +106,7 @@ SlamDaemon::SlamDaemon(const DaemonOptions& options, const ComponentRegistry& re
   }
   participant_ = std::make_unique<dds::Participant>(options_.participant);
   pose_writer_ = participant_->createWriter<msg::PoseEstimatePubSubType>(dds::topics::kPose);
+  odometry_writer_ = participant_->createWriter<msg::OdometryPubSubType>(dds::topics::kOdometry);
   map_publisher_ =
       std::make_unique<MapPublisher>(*participant_, options_.points_per_chunk, publication_failures_);
   status_writer_ = participant_->createWriter<msg::StatusPubSubType>(dds::topics::kStatus);
@@ -348,6 +349,10 @@ void SlamDaemon::publishResult(const TrackingResult& result) {
       result, in_flight_.take(result.sequence, result.stamp), dds::monotonicNanoseconds(),
       [this](const SE3& T_world_tracked) { return pipeline_->toCalibratedCamera(T_world_tracked); });
   publication_failures_.write(pose_writer_, pose, "a pose");
+  if (auto odometry = dds::encodeOdometry(result, [this](const SE3& T_odom_tracked) {
+        return pipeline_->toCalibratedCamera(T_odom_tracked);
+      }))
+    publication_failures_.write(odometry_writer_, *odometry, "an odometry pose");
   timings_.add(result, pose.trace());
   last_state_ = result.state;
   health_.countPublished(result);

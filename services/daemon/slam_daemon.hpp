@@ -105,6 +105,7 @@ class SlamDaemon {
   std::unique_ptr<dds::Participant> participant_;
   PublicationFailures publication_failures_;  // publisher thread only
   fdds::DataWriter* pose_writer_ = nullptr;
+  fdds::DataWriter* odometry_writer_ = nullptr;  // frames with a separate odometry (RTAB-Map-style)
   fdds::DataWriter* status_writer_ = nullptr;
   fdds::DataWriter* timings_writer_ = nullptr;
   std::unique_ptr<MapPublisher> map_publisher_;  // publisher thread only once started

@@ -111,6 +111,26 @@ msg::PoseEstimate encodePose(const TrackingResult& result, const InputStamps& in
   return m;
 }
 
+std::optional<msg::Odometry> encodeOdometry(const TrackingResult& result,
+                                            const CameraPoseConversion& to_calibrated) {
+  if (!result.pose_valid || !result.T_odom_camera) return std::nullopt;
+  const PoseWithCovariance& odometry = *result.T_odom_camera;
+  msg::Odometry m;
+  m.stamp(toTimeMessage(result.stamp));
+  m.frame_id("odom");
+  m.pose().pose(toMessage(to_calibrated(odometry.pose)));
+  m.pose().covariance_known(odometry.covariance_known);
+  if (odometry.covariance_known) {
+    // to_calibrated(T) = T * T_tracked_calibrated, and T * exp(d) * C = T * C * exp(Ad(C^-1) d).
+    const Matrix6d adjoint = to_calibrated(SE3()).inverse().adjoint();
+    const Matrix6d covariance = adjoint * odometry.covariance * adjoint.transpose();
+    for (int row = 0; row < 6; ++row)
+      for (int column = 0; column < 6; ++column)
+        m.pose().covariance()[6 * row + column] = covariance(row, column);
+  }
+  return m;
+}
+
 TrackingResult decodePose(const msg::PoseEstimate& m) {
   TrackingResult r;
   r.sequence = m.frame_number();

@@ -16,6 +16,7 @@
 
 #include "components/storage/keyframe_map.hpp"
 #include "core/concurrency/versioned_snapshot.hpp"
+#include "modslam_idl/sensors.h"
 #include "modslam_idl/slam.h"
 #include "services/pipeline/slam_system.hpp"
 #include "services/tracking/tracking_result.hpp"
@@ -45,6 +46,11 @@ msg::PoseEstimate encodePose(const TrackingResult& result, const InputStamps& in
 // the publisher's monotonic clock (the published stage being the pose's write), the pose relative to its
 // reference keyframe between calibrated cameras.
 TrackingResult decodePose(const msg::PoseEstimate& pose);
+
+// The frame's odometry (modslam/odometry, frame_id "odom"): result.T_odom_camera as the calibrated camera,
+// its covariance carried over to that camera's right perturbation; nullopt when the result has none.
+std::optional<msg::Odometry> encodeOdometry(const TrackingResult& result,
+                                            const CameraPoseConversion& to_calibrated);
 
 msg::Keyframe encodeKeyframe(const Keyframe& keyframe, std::uint64_t map_version,
                              const CameraPoseConversion& to_calibrated);

@@ -109,6 +109,7 @@ TrackingResult OdometryGroup::process(TracedFrame traced) {
   const auto correction = map_correction_.latest();
   result.map_version = correction->version;
   result.T_world_camera = features_.toCalibratedCamera(correction->value * T_odom_camera);
+  result.T_odom_camera = odometry.T_world_camera;
 
   // A location every 1 / detection_rate seconds of sensor time.
   if (!last_location_stamp_ ||

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "core/entities/ids.hpp"
@@ -49,6 +50,10 @@ struct TrackingResult {
   // Wall time inside the frame's C2 projection-matcher calls and its X pose-optimiser calls, summed over the
   // motion and local-map stages: how those two stages split between the roles.
   double matching_ms = 0, pose_optimisation_ms = 0;
+  // Compositions with a separate odometry (RTAB-Map-style): the frame's pose in the odometry frame (tracked
+  // camera frame, like T_reference_camera) with the odometry's covariance, before the map correction is
+  // composed with it. It never jumps at a loop closure, which is what a controller wants.
+  std::optional<PoseWithCovariance> T_odom_camera;
 };
 
 }  // namespace modslam

@@ -21,6 +21,7 @@
 #include "modslam_idl/sensorsPubSubTypes.h"
 #include "modslam_idl/slamPubSubTypes.h"
 #include "services/datasets/dataset.hpp"
+#include "services/dds/common_messages.hpp"
 #include "services/dds/sensor_messages.hpp"
 #include "tests/support/synthetic_sequences.hpp"
 
@@ -115,6 +116,7 @@ using PoseCollector = Collector<msg::PoseEstimate, msg::PoseEstimatePubSubType>;
 using StatusCollector = Collector<msg::Status, msg::StatusPubSubType>;
 using KeyframeCollector = Collector<msg::Keyframe, msg::KeyframePubSubType>;
 using ChunkCollector = Collector<msg::MapPointChunk, msg::MapPointChunkPubSubType>;
+using OdometryCollector = Collector<msg::Odometry, msg::OdometryPubSubType>;
 
 std::uint64_t rejectedCount(const msg::Status& status, const std::string& reason) {
   for (const auto& entry : status.rejected())
@@ -350,6 +352,75 @@ TEST(SlamDaemon, TracksALiveStreamCountsBadFramesSurvivesARestartAndStopsCleanly
         "stop %.2f s\n",
         kFrames, run_seconds, sensor_to_pose_ms[sensor_to_pose_ms.size() / 2], sensor_to_pose_ms.back(),
         stop_seconds);
+}
+
+// The RTAB-Map-style composition through the same daemon: every frame's pose on modslam/pose and its
+// odometry on modslam/odometry, with the same stamp; before any loop the map correction is the identity,
+// so the two poses agree, and the odometry carries the frame-to-map odometry's covariance (from the second
+// frame on).
+TEST(SlamDaemon, TheRtabmapCompositionPublishesOdometryBesideEveryPose) {
+  constexpr std::size_t kOdometryFrames = 30;
+  const auto dataset = openDataset(testing::cachedSyntheticSequence("loop", 600, false, 1.0, int(kFrames)));
+  const auto& camera_model = std::get<RgbdCamera>(dataset->calibration());
+  DaemonOptions options;
+  options.config = std::string(MODSLAM_SOURCE_DIR) + "/bringup/config/synthetic_rgbd_rtabmap.yaml";
+  options.participant.domain = testDomain();
+  options.status_period = 200ms;
+  auto daemon = std::make_unique<SlamDaemon>(options, builtinComponents());
+  daemon->start();
+  auto observer = std::make_unique<dds::Participant>(participantOptions("test_observer"));
+  auto poses = std::make_unique<PoseCollector>(*observer, dds::topics::kPose);
+  auto odometry = std::make_unique<OdometryCollector>(*observer, dds::topics::kOdometry);
+  auto camera = std::make_unique<Camera>();
+  ASSERT_TRUE(camera->waitForDaemon());
+  ASSERT_TRUE(poses->waitForWriter());
+  ASSERT_TRUE(odometry->waitForWriter());
+  msg::CameraCalibration calibration = dds::encodeCalibration(dataset->calibration(), "synthetic");
+  ASSERT_TRUE(camera->calibration->write(&calibration));
+
+  for (std::size_t i = 0; i < kOdometryFrames; ++i) {
+    // Frames are best effort: repeat one until its pose arrives (the first may go before the calibration).
+    const msg::RgbdFrame frame =
+        dds::encodeRgbdFrame(std::get<RgbdFrame>(dataset->load(i)), camera_model.depth_scale, "synthetic");
+    bool posed = false;
+    for (int attempt = 0; attempt < 20 && !posed; ++attempt) {
+      camera->publish(frame);
+      posed = poses->waitFor(
+          [&](const auto& all) {
+            return std::any_of(all.begin(), all.end(), [&](const msg::PoseEstimate& p) {
+              return p.frame_number() == frame.frame_number() && p.pose_valid();
+            });
+          },
+          500ms);
+    }
+    ASSERT_TRUE(posed) << "no pose for frame " << i;
+  }
+  // Odometry is best effort too, but written right after each pose on the same process: wait for the last.
+  const double last_stamp =
+      poses->samples().back().stamp().sec() + poses->samples().back().stamp().nanosec() * 1e-9;
+  EXPECT_TRUE(odometry->waitFor(
+      [&](const auto& all) {
+        return !all.empty() &&
+               all.back().stamp().sec() + all.back().stamp().nanosec() * 1e-9 >= last_stamp - 1e-9;
+      },
+      kPoseTimeout));
+  std::size_t matched = 0;
+  for (const msg::Odometry& o : odometry->samples()) {
+    EXPECT_EQ(o.frame_id(), "odom");
+    // The first frame starts the odometry frame: its pose is set, not estimated, and has no covariance.
+    EXPECT_EQ(o.pose().covariance_known(), dds::toSeconds(o.stamp()) > 0) << dds::toSeconds(o.stamp());
+    for (const msg::PoseEstimate& p : poses->samples()) {
+      if (p.stamp().sec() != o.stamp().sec() || p.stamp().nanosec() != o.stamp().nanosec()) continue;
+      ++matched;
+      const SE3 T_map = dds::fromMessage(p.pose().pose()), T_odom = dds::fromMessage(o.pose().pose());
+      EXPECT_LT((T_map.translation() - T_odom.translation()).norm(), 1e-9) << "frame " << p.frame_number();
+      EXPECT_LT(T_map.rotation().angularDistance(T_odom.rotation()), 1e-9);
+    }
+  }
+  // Best effort over shared memory on one host loses nothing in practice; allow a few for a loaded machine.
+  EXPECT_GE(matched, kOdometryFrames - 3);
+  daemon->stop();
+  daemon.reset();
 }
 
 }  // namespace

@@ -169,6 +169,47 @@ TEST(SlamMessages, PoseRelativeToItsKeyframeComposesWithTheKeyframesPublishedPos
   EXPECT_LT(composed.rotation().angularDistance(expected.rotation()), 1e-12);
 }
 
+// The odometry topic carries the calibrated camera's pose in the odom frame, and a covariance that gives
+// the same Mahalanobis distance to a perturbation as the tracked camera's did: it describes the same motion.
+TEST(SlamMessages, OdometryIsTheCalibratedCameraWithItsCovarianceCarriedOver) {
+  const SE3 T_tracked_calibrated(Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitX())),
+                                 Eigen::Vector3d(0.05, -0.02, 0.01));
+  const CameraPoseConversion to_calibrated = [&](const SE3& T) { return T * T_tracked_calibrated; };
+  TrackingResult result;
+  result.stamp = 12.5;
+  result.pose_valid = true;
+  EXPECT_FALSE(encodeOdometry(result, to_calibrated)) << "a result without odometry publishes none";
+
+  PoseWithCovariance odometry;
+  odometry.pose =
+      SE3(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(1, 2, 0.5));
+  Vector6d variances;
+  variances << 1e-4, 2e-4, 3e-4, 1e-5, 2e-5, 4e-5;
+  odometry.covariance = variances.asDiagonal();
+  odometry.covariance_known = true;
+  result.T_odom_camera = odometry;
+  const auto message = encodeOdometry(result, to_calibrated);
+  ASSERT_TRUE(message);
+  EXPECT_EQ(message->frame_id(), "odom");
+  EXPECT_DOUBLE_EQ(toSeconds(message->stamp()), 12.5);
+  const SE3 calibrated = fromMessage(message->pose().pose());
+  const SE3 expected = to_calibrated(odometry.pose);
+  EXPECT_LT((calibrated.translation() - expected.translation()).norm(), 1e-12);
+  EXPECT_LT(calibrated.rotation().angularDistance(expected.rotation()), 1e-12);
+  ASSERT_TRUE(message->pose().covariance_known());
+  Matrix6d covariance;
+  for (int row = 0; row < 6; ++row)
+    for (int column = 0; column < 6; ++column)
+      covariance(row, column) = message->pose().covariance()[6 * row + column];
+
+  Vector6d delta;
+  delta << 1e-6, -2e-6, 0.5e-6, 1e-6, 2e-6, -1e-6;  // small: exp and log are linear here
+  const Vector6d moved = (expected.inverse() * to_calibrated(odometry.pose * SE3::exp(delta))).log();
+  const double tracked = delta.transpose() * odometry.covariance.inverse() * delta;
+  const double carried = moved.transpose() * covariance.inverse() * moved;
+  EXPECT_NEAR(carried / tracked, 1.0, 1e-6);
+}
+
 TEST(SlamMessages, DecodedPoseKeepsTheResultAndItsStageTimes) {
   TrackingResult result;
   result.sequence = 12;
