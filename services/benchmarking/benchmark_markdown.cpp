@@ -1,7 +1,10 @@
 #include "services/benchmarking/benchmark_markdown.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <vector>
 
 #include "services/benchmarking/run_figures.hpp"
 
@@ -115,6 +118,88 @@ void latencyTable(std::ostringstream& md, const json& latency) {
   }
 }
 
+// How a comparison row's unit is shown: metres as cm, counts (medians over runs) without decimals unless a
+// median falls between two runs' counts.
+struct UnitDisplay {
+  const char* suffix;
+  double scale;
+  int digits;
+  bool count = false;
+};
+
+UnitDisplay unitDisplay(const std::string& unit) {
+  if (unit == "m") return {" (cm)", 100, 2};
+  if (unit == "deg") return {" (deg)", 1, 3};
+  if (unit == "ms") return {" (ms)", 1, 2};
+  if (unit == "s") return {" (s)", 1, 1};
+  if (unit == "MiB") return {" (MiB)", 1, 0};
+  if (unit == "fps") return {" (fps)", 1, 1};
+  return {"", 1, 0, true};
+}
+
+std::string comparisonCell(const json& value, const json& not_applicable, const UnitDisplay& display,
+                           std::vector<std::string>& reasons) {
+  if (not_applicable.is_string()) {
+    auto it = std::find(reasons.begin(), reasons.end(), not_applicable.get<std::string>());
+    if (it == reasons.end()) it = reasons.insert(reasons.end(), not_applicable.get<std::string>());
+    return "n/a [" + std::to_string(it - reasons.begin() + 1) + "]";
+  }
+  const bool fractional_count =
+      display.count && value.is_number() && value.get<double>() != std::floor(value.get<double>());
+  return show(value, display.scale, fractional_count ? 1 : display.digits);
+}
+
+std::string compositionName(const json& entry) {
+  return entry["label"].get<std::string>() + ": " + entry["composition"].get<std::string>();
+}
+
+// The two compositions' figures side by side (report["comparison"], benchmark_comparison.hpp).
+void comparisonSection(std::ostringstream& md, const json& report) {
+  const json& compositions = report["comparison"]["compositions"];
+  md << "## Compositions side by side\n\n";
+  for (const auto& c : compositions) {
+    md << "- **" << compositionName(c) << "**: config `" << c["config"].get<std::string>() << "`, runs in `"
+       << c["runs_folder"].get<std::string>() << "/`, " << c["runs_succeeded"] << " of " << c["runs"].size()
+       << " succeeded; final ATE RMSE per run (cm):";
+    for (const auto& run : c["runs"])
+      md << ' ' << show(jsonAt(run, {"accuracy", "final", "ate_rmse_m"}), 100);
+    md << ".\n";
+  }
+  md << "\nThe runs alternated (A, B, A, B, ...) over the same frames, so both met the machine's load alike; "
+        "B / A compares like with like, and holds where absolute speeds differ between sessions (below 1: B "
+        "is more accurate, faster or smaller). Medians over each composition's runs; latencies pooled over "
+        "their frames, per-iteration times over their keyframes or memory iterations. *n/a*: the composition "
+        "has no such figure (reason below the table); *-*: not measured, or nothing to measure (no loop to "
+        "correct).\n\n";
+  md << "| | figure | **" << compositionName(compositions[0]) << "** | **" << compositionName(compositions[1])
+     << "** | B / A |\n|---|---|---|---|---|\n";
+  std::vector<std::string> reasons;
+  std::string section;
+  for (const auto& row : report["comparison"]["rows"]) {
+    const UnitDisplay display = unitDisplay(row["unit"]);
+    md << "| " << (row["section"] != section ? row["section"].get<std::string>() : "") << " | "
+       << row["figure"].get<std::string>() << display.suffix << " | "
+       << comparisonCell(row["values"][0], row["not_applicable"][0], display, reasons) << " | "
+       << comparisonCell(row["values"][1], row["not_applicable"][1], display, reasons) << " | "
+       << (row.contains("ratio_b_over_a") ? ratioText(row["ratio_b_over_a"]) : "") << " |\n";
+    section = row["section"];
+  }
+  md << '\n';
+  for (std::size_t i = 0; i < reasons.size(); ++i)
+    md << "[" << i + 1 << "] " << reasons[i] << ".\n";
+  for (const auto& c : compositions) {
+    const json& phases = jsonAt(c, {"aggregate", "memory", "phase_ms"});
+    if (!phases.is_object()) continue;
+    md << "\n" << compositionName(c) << ", memory iteration phases, p50 / p99 (ms):";
+    for (const auto& [phase, summary] : phases.items())
+      md << ' ' << phase.substr(0, phase.size() - 3) << ' ' << show(summary["p50_ms"]) << " / "
+         << show(summary["p99_ms"]) << ';';
+    md << '\n';
+  }
+  md << "\nThe sections below are composition A's (`--config`); B's per-run figures are in report.json "
+        "(`comparison.compositions[1]`).\n\n";
+}
+
 std::string distribution(const json& s) {
   if (!s.is_object() || !s["count"].is_number() || s["count"].get<double>() == 0) return "none";
   return "mean " + show(s["mean_ms"], 1, 1) + ", p50 " + show(s["p50_ms"], 1, 1) + ", p90 " +
@@ -158,6 +243,7 @@ std::string benchmarkMarkdown(const json& report) {
      << ".\n";
   md << "- " << runs << " runs, " << report["runs_succeeded"] << " succeeded; the plots show run "
      << report["median_run"] << " (median final ATE). How each figure is measured: docs/benchmarks.md.\n\n";
+  if (report.contains("comparison")) comparisonSection(md, report);
 
   md << "## Accuracy and time per frame\n\n";
   md << "modslam: median over the runs of each figure. *Final* is every frame re-expressed through the final "
@@ -326,6 +412,24 @@ std::string benchmarkSummary(const json& report) {
       << show(jsonAt(report, {"aggregate", "frames", "dropped_median"}), 1, 0) << "\n";
   if (report.contains("baseline_note"))
     out << "baselines: " << report["baseline_note"].get<std::string>() << "\n";
+  if (report.contains("comparison")) {
+    const json& compositions = report["comparison"]["compositions"];
+    std::snprintf(line, sizeof line, "\n%-58s %14s %14s %8s\n", "", compositionName(compositions[0]).c_str(),
+                  compositionName(compositions[1]).c_str(), "B / A");
+    out << line;
+    std::vector<std::string> reasons;
+    for (const auto& row : report["comparison"]["rows"]) {
+      const UnitDisplay display = unitDisplay(row["unit"]);
+      const std::string figure = row["figure"].get<std::string>() + display.suffix;
+      std::snprintf(line, sizeof line, "%-58s %14s %14s %8s\n", figure.c_str(),
+                    comparisonCell(row["values"][0], row["not_applicable"][0], display, reasons).c_str(),
+                    comparisonCell(row["values"][1], row["not_applicable"][1], display, reasons).c_str(),
+                    row.contains("ratio_b_over_a") ? ratioText(row["ratio_b_over_a"]).c_str() : "");
+      out << line;
+    }
+    for (std::size_t i = 0; i < reasons.size(); ++i)
+      out << "[" << i + 1 << "] " << reasons[i] << "\n";
+  }
   return out.str();
 }
 

@@ -10,6 +10,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "services/benchmarking/benchmark_comparison.hpp"
 #include "services/reporting/latency_statistics.hpp"
 
 namespace modslam {
@@ -69,6 +70,14 @@ std::vector<double> collect(const nlohmann::json& items, const char* key) {
   return out;
 }
 
+// The RTAB-Map-style memory group's totals over a run (timings.json's "memory" section).
+constexpr const char* kMemoryTotals[] = {"working_memory_max", "long_term_memory", "transferred",
+                                         "retrieved",          "merged",           "loops_closed"};
+// The phases of a memory iteration, each timed on its own in timings.json's memory.per_iteration entries.
+constexpr const char* kMemoryPhases[] = {"words_ms",     "rehearsal_ms",      "detection_ms",
+                                         "retrieval_ms", "verification_ms",   "optimisation_ms",
+                                         "transfer_ms",  "working_memory_ms", "management_ms"};
+
 nlohmann::json runJson(const RunFigures& run) {
   nlohmann::json j = {{"index", run.index}, {"succeeded", run.succeeded}};
   // As the run's timings.json recorded it (modslamd's report says "live": frames as the stream delivered
@@ -104,6 +113,14 @@ nlohmann::json runJson(const RunFigures& run) {
                        {"loops", jsonAt(loop_closing, {"loops"})}};
   j["map"] = {{"keyframes", jsonAt(run.timings, {"keyframes"})},
               {"landmarks", jsonAt(run.timings, {"map_points"})}};
+  const auto& memory = jsonAt(run.timings, {"memory"});
+  if (memory.is_object()) {
+    j["memory"] = {{"iterations", jsonAt(memory, {"per_iteration"}).size()},
+                   {"iteration_ms", jsonAt(memory, {"iteration_ms"})},
+                   {"iteration_cpu_ms", jsonAt(memory, {"iteration_cpu_ms"})}};
+    for (const char* total : kMemoryTotals)
+      j["memory"][total] = jsonAt(memory, {total});
+  }
   return j;
 }
 
@@ -116,11 +133,49 @@ nlohmann::json computeJson(const std::vector<const RunFigures*>& runs) {
     if (!cpu.is_object() || run->frames_processed == 0) continue;
     for (const char* group : {"tracking", "mapping", "loop_closing", "total"})
       per_frame[group].push_back(1000 * cpu[group].get<double>() / double(run->frames_processed));
+    // What runs beside tracking: ORB-SLAM2-style mapping and loop closing, RTAB-Map-style memory (counted
+    // as mapping's).
+    per_frame["background"].push_back(1000 *
+                                      (cpu["mapping"].get<double>() + cpu["loop_closing"].get<double>()) /
+                                      double(run->frames_processed));
   }
   nlohmann::json out = {{"runs", per_frame["total"].size()}};
   out["cpu_ms_per_frame"] = number(medianOf(per_frame["total"]));
-  for (const char* group : {"tracking", "mapping", "loop_closing"})
+  for (const char* group : {"tracking", "mapping", "loop_closing", "background"})
     out[std::string(group) + "_cpu_ms_per_frame"] = number(medianOf(per_frame[group]));
+  return out;
+}
+
+// The RTAB-Map-style memory group's figures: each iteration's time, CPU and phases pooled over every
+// iteration of every run, the totals as the median over runs. Null when no run has a memory section (the
+// ORB-SLAM2-style composition; over DDS, where the memory's iteration reports are not on modslamd's topics).
+nlohmann::json memoryJson(const std::vector<const RunFigures*>& runs) {
+  std::vector<double> total_ms, cpu_ms, iterations;
+  std::map<std::string, std::vector<double>> phases, totals;
+  for (const RunFigures* run : runs) {
+    const nlohmann::json& memory = jsonAt(run->timings, {"memory"});
+    if (!memory.is_object()) continue;
+    const nlohmann::json& per_iteration = jsonAt(memory, {"per_iteration"});
+    iterations.push_back(double(per_iteration.size()));
+    for (const double ms : collect(per_iteration, "total_ms"))
+      total_ms.push_back(ms);
+    for (const double ms : collect(per_iteration, "cpu_ms"))
+      cpu_ms.push_back(ms);
+    for (const char* phase : kMemoryPhases)
+      for (const double ms : collect(per_iteration, phase))
+        phases[phase].push_back(ms);
+    for (const char* total : kMemoryTotals)
+      if (memory.contains(total)) totals[total].push_back(memory[total].get<double>());
+  }
+  if (iterations.empty()) return nullptr;
+  nlohmann::json out = {{"runs", iterations.size()},
+                        {"iterations_median", number(medianOf(iterations))},
+                        {"iteration_ms", summaryOf(total_ms)},
+                        {"iteration_cpu_ms", summaryOf(cpu_ms)}};
+  for (const auto& [phase, samples] : phases)
+    out["phase_ms"][phase] = summaryOf(samples);
+  for (const char* total : kMemoryTotals)
+    out[std::string(total) + "_median"] = number(medianOf(totals[total]));
   return out;
 }
 
@@ -144,6 +199,128 @@ double ratio(const nlohmann::json& numerator, const nlohmann::json& denominator)
   if (!numerator.is_number() || !denominator.is_number()) return std::nan("");
   const double d = denominator.get<double>();
   return d > 0 ? numerator.get<double>() / d : std::nan("");
+}
+
+// Every figure of one config's runs: accuracy as the median over the successful runs, latency pooled over
+// their frames, mapping, loop closing and memory figures, resources.
+nlohmann::json aggregateRuns(const std::vector<RunFigures>& runs) {
+  std::vector<const RunFigures*> succeeded;
+  for (const auto& run : runs)
+    if (run.succeeded) succeeded.push_back(&run);
+  nlohmann::json aggregate;
+  aggregate["accuracy"] = {{"final", medianAccuracy(succeeded, true)},
+                           {"online", medianAccuracy(succeeded, false)}};
+  std::map<std::string, std::vector<double>> pooled;
+  std::vector<double> mapping_ms, mapping_cpu_ms, bundle_adjustment_ms, place_recognition_ms, correction_ms,
+      essential_graph_ms, global_adjustment_ms, loops, dropped, lost, with_pose, fps, keyframes,
+      map_keyframes, map_landmarks;
+  std::map<std::string, std::vector<nlohmann::json>> processes;
+  // modslam_record's outputs (dds mode) have no per-keyframe reports: they are not on modslamd's topics.
+  // Their keyframe and loop counts then come from the daemon's last status.
+  bool per_keyframe_reports = true;
+  for (const RunFigures* run : succeeded) {
+    const bool has_reports = run->timings.contains("mapping");
+    per_keyframe_reports = per_keyframe_reports && has_reports;
+    const auto& counters = jsonAt(run->timings, {"counters"});
+    for (const auto& [stage, samples] : run->stage_ms)
+      pooled[stage].insert(pooled[stage].end(), samples.begin(), samples.end());
+    const auto& mapping = jsonAt(run->timings, {"mapping", "per_keyframe"});
+    for (const auto& m : mapping) {
+      mapping_ms.push_back(m["total_ms"]);
+      mapping_cpu_ms.push_back(m["cpu_ms"]);
+      if (m["bundle_adjusted"].get<bool>()) bundle_adjustment_ms.push_back(m["bundle_adjustment_ms"]);
+    }
+    keyframes.push_back(has_reports ? double(mapping.size()) : counters.value("keyframes_inserted", 0.0));
+    const auto& loop_closing = jsonAt(run->timings, {"loop_closing"});
+    for (const double ms : collect(jsonAt(loop_closing, {"per_keyframe"}), "total_ms"))
+      place_recognition_ms.push_back(ms);
+    const auto& run_loops = jsonAt(loop_closing, {"loops"});
+    for (const auto& loop : run_loops) {
+      correction_ms.push_back(loop["total_ms"]);
+      essential_graph_ms.push_back(loop["essential_graph_ms"]);
+      global_adjustment_ms.push_back(loop["global_adjustment_ms"]);
+    }
+    loops.push_back(has_reports ? double(run_loops.size()) : counters.value("loops_closed", 0.0));
+    dropped.push_back(double(run->framesDropped()));
+    lost.push_back(double(run->frames_lost));
+    with_pose.push_back(double(run->frames_with_pose));
+    fps.push_back(run->fps);
+    if (run->timings.contains("keyframes")) map_keyframes.push_back(run->timings["keyframes"]);
+    if (run->timings.contains("map_points")) map_landmarks.push_back(run->timings["map_points"]);
+    for (const auto& p : run->processes)
+      processes[p.name].push_back(processJson(p));
+  }
+  for (const auto& [stage, samples] : pooled)
+    aggregate["latency_ms"][stage] = summaryOf(samples);
+  aggregate["frames"] = {
+      {"expected", runs.empty() ? 0 : runs.front().frames_expected},
+      {"dropped_median", number(medianOf(dropped))},
+      {"dropped_max", dropped.empty() ? nlohmann::json()
+                                      : nlohmann::json(*std::max_element(dropped.begin(), dropped.end()))},
+      {"lost_median", number(medianOf(lost))},
+      {"with_pose_median", number(medianOf(with_pose))},
+      {"fps_median", number(medianOf(fps))}};
+  aggregate["mapping"] = {{"per_keyframe_reports", per_keyframe_reports},
+                          {"keyframes_median", number(medianOf(keyframes))},
+                          {"keyframe_ms", summaryOf(mapping_ms)},
+                          {"keyframe_cpu_ms", summaryOf(mapping_cpu_ms)},
+                          {"bundle_adjustment_ms", summaryOf(bundle_adjustment_ms)}};
+  aggregate["loop_closing"] = {{"place_recognition_ms", summaryOf(place_recognition_ms)},
+                               {"loops_median", number(medianOf(loops))},
+                               {"correction_ms", summaryOf(correction_ms)},
+                               {"essential_graph_ms", summaryOf(essential_graph_ms)},
+                               {"global_adjustment_ms", summaryOf(global_adjustment_ms)}};
+  nlohmann::json resources = nlohmann::json::array();
+  for (const auto& [name, records] : processes) {
+    const std::vector<double> peak = collect(records, "peak_rss_mib");
+    resources.push_back({{"name", name},
+                         {"cpu_s_median", number(medianOf(collect(records, "cpu_s")))},
+                         {"cpu_load_cores_median", number(medianOf(collect(records, "cpu_load_cores")))},
+                         {"peak_rss_mib_median", number(medianOf(collect(records, "peak_rss_mib")))},
+                         {"peak_rss_mib_max", number(*std::max_element(peak.begin(), peak.end()))}});
+  }
+  aggregate["resources"] = resources;
+  aggregate["compute"] = computeJson(succeeded);
+  // The map at the end of the run, as timings.json counts it.
+  aggregate["map"] = {{"keyframes_median", number(medianOf(map_keyframes))},
+                      {"landmarks_median", number(medianOf(map_landmarks))}};
+  const nlohmann::json memory = memoryJson(succeeded);
+  if (!memory.is_null()) aggregate["memory"] = memory;
+  const int median = medianRun(runs);
+  nlohmann::json map_size = nlohmann::json::array();
+  if (median >= 0)
+    for (const auto& m : jsonAt(runs[median].timings, {"mapping", "per_keyframe"}))
+      map_size.push_back(
+          {{"stamp", m["stamp"]}, {"keyframes", m["map_keyframes"]}, {"landmarks", m["map_landmarks"]}});
+  aggregate["map_size_over_time"] = map_size;
+  return aggregate;
+}
+
+std::size_t succeededRuns(const std::vector<RunFigures>& runs) {
+  return std::count_if(runs.begin(), runs.end(), [](const RunFigures& run) { return run.succeeded; });
+}
+
+// One composition's entry in report["comparison"]: its config, the folder of its runs, their figures, and
+// the process that ran its pipeline (modslam_run in process, modslamd over DDS), whose memory is compared.
+nlohmann::json compositionJson(const char* label, const std::filesystem::path& config,
+                               const std::string& composition, const std::string& runs_folder,
+                               const std::vector<RunFigures>& runs) {
+  nlohmann::json runs_json = nlohmann::json::array();
+  for (const auto& run : runs)
+    runs_json.push_back(runJson(run));
+  nlohmann::json aggregate = aggregateRuns(runs);
+  nlohmann::json pipeline_process;
+  for (const auto& process : aggregate["resources"])
+    if (process["name"] == "modslam_run" || process["name"] == "modslamd") pipeline_process = process;
+  return {{"label", label},
+          {"config", config.string()},
+          {"composition", composition},
+          {"runs_folder", runs_folder},
+          {"runs_succeeded", succeededRuns(runs)},
+          {"median_run", medianRun(runs)},
+          {"pipeline_process", pipeline_process},
+          {"runs", runs_json},
+          {"aggregate", std::move(aggregate)}};
 }
 
 }  // namespace
@@ -196,99 +373,18 @@ nlohmann::json benchmarkReport(const BenchmarkInputs& inputs) {
       {"sensor", std::holds_alternative<StereoCalibration>(dataset.calibration()) ? "stereo" : "rgbd"},
       {"frames", dataset.size()},
       {"ground_truth_poses", dataset.groundTruth().size()}};
-  report["settings"] = {{"config", settings.config.string()},
-                        {"mode", benchmarkModeName(settings.mode)},
-                        {"runs", settings.runs},
-                        {"pacing", pacingName(settings.pacing)},
-                        {"max_frames", settings.max_frames}};
+  report["settings"] = {{"config", settings.config.string()},       {"composition", inputs.composition},
+                        {"mode", benchmarkModeName(settings.mode)}, {"runs", settings.runs},
+                        {"pacing", pacingName(settings.pacing)},    {"max_frames", settings.max_frames}};
 
-  std::vector<const RunFigures*> succeeded;
   nlohmann::json runs = nlohmann::json::array();
-  for (const auto& run : inputs.runs) {
+  for (const auto& run : inputs.runs)
     runs.push_back(runJson(run));
-    if (run.succeeded) succeeded.push_back(&run);
-  }
   report["runs"] = runs;
-  report["runs_succeeded"] = succeeded.size();
+  report["runs_succeeded"] = succeededRuns(inputs.runs);
   report["median_run"] = medianRun(inputs.runs);
-
-  nlohmann::json aggregate;
-  aggregate["accuracy"] = {{"final", medianAccuracy(succeeded, true)},
-                           {"online", medianAccuracy(succeeded, false)}};
-  std::map<std::string, std::vector<double>> pooled;
-  std::vector<double> mapping_ms, mapping_cpu_ms, bundle_adjustment_ms, place_recognition_ms, correction_ms,
-      essential_graph_ms, global_adjustment_ms, loops, dropped, lost, fps, keyframes;
-  std::map<std::string, std::vector<nlohmann::json>> processes;
-  // modslam_record's outputs (dds mode) have no per-keyframe reports: they are not on modslamd's topics.
-  // Their keyframe and loop counts then come from the daemon's last status.
-  bool per_keyframe_reports = true;
-  for (const RunFigures* run : succeeded) {
-    const bool has_reports = run->timings.contains("mapping");
-    per_keyframe_reports = per_keyframe_reports && has_reports;
-    const auto& counters = jsonAt(run->timings, {"counters"});
-    for (const auto& [stage, samples] : run->stage_ms)
-      pooled[stage].insert(pooled[stage].end(), samples.begin(), samples.end());
-    const auto& mapping = jsonAt(run->timings, {"mapping", "per_keyframe"});
-    for (const auto& m : mapping) {
-      mapping_ms.push_back(m["total_ms"]);
-      mapping_cpu_ms.push_back(m["cpu_ms"]);
-      if (m["bundle_adjusted"].get<bool>()) bundle_adjustment_ms.push_back(m["bundle_adjustment_ms"]);
-    }
-    keyframes.push_back(has_reports ? double(mapping.size()) : counters.value("keyframes_inserted", 0.0));
-    const auto& loop_closing = jsonAt(run->timings, {"loop_closing"});
-    for (const double ms : collect(jsonAt(loop_closing, {"per_keyframe"}), "total_ms"))
-      place_recognition_ms.push_back(ms);
-    const auto& run_loops = jsonAt(loop_closing, {"loops"});
-    for (const auto& loop : run_loops) {
-      correction_ms.push_back(loop["total_ms"]);
-      essential_graph_ms.push_back(loop["essential_graph_ms"]);
-      global_adjustment_ms.push_back(loop["global_adjustment_ms"]);
-    }
-    loops.push_back(has_reports ? double(run_loops.size()) : counters.value("loops_closed", 0.0));
-    dropped.push_back(double(run->framesDropped()));
-    lost.push_back(double(run->frames_lost));
-    fps.push_back(run->fps);
-    for (const auto& p : run->processes)
-      processes[p.name].push_back(processJson(p));
-  }
-  for (const auto& [stage, samples] : pooled)
-    aggregate["latency_ms"][stage] = summaryOf(samples);
-  aggregate["frames"] = {
-      {"expected", inputs.runs.empty() ? 0 : inputs.runs.front().frames_expected},
-      {"dropped_median", number(medianOf(dropped))},
-      {"dropped_max", dropped.empty() ? nlohmann::json()
-                                      : nlohmann::json(*std::max_element(dropped.begin(), dropped.end()))},
-      {"lost_median", number(medianOf(lost))},
-      {"fps_median", number(medianOf(fps))}};
-  aggregate["mapping"] = {{"per_keyframe_reports", per_keyframe_reports},
-                          {"keyframes_median", number(medianOf(keyframes))},
-                          {"keyframe_ms", summaryOf(mapping_ms)},
-                          {"keyframe_cpu_ms", summaryOf(mapping_cpu_ms)},
-                          {"bundle_adjustment_ms", summaryOf(bundle_adjustment_ms)}};
-  aggregate["loop_closing"] = {{"place_recognition_ms", summaryOf(place_recognition_ms)},
-                               {"loops_median", number(medianOf(loops))},
-                               {"correction_ms", summaryOf(correction_ms)},
-                               {"essential_graph_ms", summaryOf(essential_graph_ms)},
-                               {"global_adjustment_ms", summaryOf(global_adjustment_ms)}};
-  nlohmann::json resources = nlohmann::json::array();
-  for (const auto& [name, records] : processes) {
-    const std::vector<double> peak = collect(records, "peak_rss_mib");
-    resources.push_back({{"name", name},
-                         {"cpu_s_median", number(medianOf(collect(records, "cpu_s")))},
-                         {"cpu_load_cores_median", number(medianOf(collect(records, "cpu_load_cores")))},
-                         {"peak_rss_mib_median", number(medianOf(collect(records, "peak_rss_mib")))},
-                         {"peak_rss_mib_max", number(*std::max_element(peak.begin(), peak.end()))}});
-  }
-  aggregate["resources"] = resources;
-  aggregate["compute"] = computeJson(succeeded);
-  const int median = medianRun(inputs.runs);
-  nlohmann::json map_size = nlohmann::json::array();
-  if (median >= 0)
-    for (const auto& m : jsonAt(inputs.runs[median].timings, {"mapping", "per_keyframe"}))
-      map_size.push_back(
-          {{"stamp", m["stamp"]}, {"keyframes", m["map_keyframes"]}, {"landmarks", m["map_landmarks"]}});
-  aggregate["map_size_over_time"] = map_size;
-  report["aggregate"] = aggregate;
+  report["aggregate"] = aggregateRuns(inputs.runs);
+  const nlohmann::json& aggregate = report["aggregate"];
 
   // Like with like: a frame-to-frame odometry is compared with the poses modslam published at frame rate
   // (online), not with the trajectory re-expressed after loop closure (final, shown beside); its time per
@@ -325,6 +421,15 @@ nlohmann::json benchmarkReport(const BenchmarkInputs& inputs) {
   if (!inputs.baseline_note.empty()) report["baseline_note"] = inputs.baseline_note;
   report["references"] = inputs.references;
   report["plots"] = inputs.plots;
+  if (inputs.compared) {
+    const ComparedComposition& b = *inputs.compared;
+    report["settings"]["compare_config"] = b.config.string();
+    const nlohmann::json compositions = {
+        compositionJson("A", settings.config, inputs.composition, settings.runs_folder, inputs.runs),
+        compositionJson("B", b.config, b.composition, b.runs_folder, b.runs)};
+    report["comparison"] = {{"compositions", compositions},
+                            {"rows", compositionRows(compositions[0], compositions[1])}};
+  }
   return report;
 }
 

@@ -104,7 +104,7 @@ const char* benchmarkModeName(BenchmarkMode mode) {
 RunRecord runPipelineOnce(const BenchmarkSettings& settings, int index, std::size_t frames_in_dataset) {
   RunRecord run;
   run.index = index;
-  run.directory = settings.out / "runs" / std::to_string(index);
+  run.directory = settings.out / settings.runs_folder / std::to_string(index);
   try {
     std::filesystem::create_directories(run.directory);
     if (settings.mode == BenchmarkMode::dds)

@@ -30,6 +30,9 @@ struct BenchmarkSettings {
   // is then the throughput).
   Pacing pacing = Pacing::kRealtime;
   std::size_t max_frames = 0;  // 0 = all
+  // Each run goes to out/runs_folder/<index>: a second composition's runs (--compare-config) get a folder of
+  // their own, so that no file of one (an RTAB-Map-style long-term memory database) lands beside the other's.
+  std::string runs_folder = "runs";
 };
 
 struct ProcessRecord {
@@ -48,7 +51,8 @@ struct RunRecord {
   std::string failure;  // why not, with the log file to read
 };
 
-// Run `index` (0-based) into settings.out/runs/<index>. Never throws for a failed run: the record says why.
+// Run `index` (0-based) into settings.out/settings.runs_folder/<index>. Never throws for a failed run: the
+// record says why.
 RunRecord runPipelineOnce(const BenchmarkSettings& settings, int index, std::size_t frames_in_dataset);
 
 }  // namespace modslam

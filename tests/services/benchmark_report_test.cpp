@@ -190,5 +190,147 @@ TEST_F(BenchmarkReportTest, AFailedRunIsReportedAndLeftOutOfTheFigures) {
   EXPECT_NE(benchmarkMarkdown(report).find("failed: modslam_run exited with status 1"), std::string::npos);
 }
 
+// An ORB-SLAM2-style run's per-keyframe local mapping report (timings.json mapping.per_keyframe).
+nlohmann::json mappedKeyframe(double stamp, double total_ms) {
+  return {{"stamp", stamp},           {"total_ms", total_ms}, {"cpu_ms", total_ms / 2},
+          {"bundle_adjusted", false}, {"map_keyframes", 3},   {"map_landmarks", 300}};
+}
+
+// An RTAB-Map-style run: odometry tracking and a memory section of two iterations.
+RunFigures rtabmapRun(int index, const Trajectory& ground_truth, double error_m,
+                      std::vector<double> tracking_ms) {
+  RunFigures r = run(index, ground_truth, error_m, std::move(tracking_ms));
+  nlohmann::json iterations = nlohmann::json::array();
+  for (const double ms : {40.0 + index, 60.0 + index})
+    iterations.push_back({{"total_ms", ms}, {"cpu_ms", ms - 10}, {"words_ms", 5.0}, {"detection_ms", 2.0}});
+  r.timings["memory"] = {{"per_iteration", iterations},
+                         {"working_memory_max", 12 + index},
+                         {"long_term_memory", 3},
+                         {"transferred", 5},
+                         {"retrieved", 2},
+                         {"merged", 1},
+                         {"loops_closed", 1}};
+  r.processes[0].usage.peak_rss_mib = 200 + 10 * index;
+  return r;
+}
+
+const nlohmann::json& comparisonRow(const nlohmann::json& report, const std::string& figure) {
+  for (const auto& row : report["comparison"]["rows"])
+    if (row["figure"] == figure) return row;
+  ADD_FAILURE() << "no comparison row " << figure;
+  static const nlohmann::json missing;
+  return missing;
+}
+
+class CompositionComparisonTest : public BenchmarkReportTest {
+ protected:
+  CompositionComparisonTest() {
+    inputs.composition = "orbslam2";
+    for (auto& r : inputs.runs)
+      r.timings["mapping"]["per_keyframe"] = {mappedKeyframe(0.5, 20), mappedKeyframe(1.0, 30)};
+    ComparedComposition b{"rtabmap.yaml", "rtabmap", "runs_rtabmap", {}};
+    // ATE 2, 4 and 6 cm: B's median run is the second, at twice A's median ATE.
+    b.runs.push_back(rtabmapRun(0, dataset.groundTruth(), 0.02, {20, 22}));
+    b.runs.push_back(rtabmapRun(1, dataset.groundTruth(), 0.04, {24}));
+    b.runs.push_back(rtabmapRun(2, dataset.groundTruth(), 0.06, {26, 28, 30}));
+    inputs.compared = std::move(b);
+  }
+};
+
+TEST_F(CompositionComparisonTest, EachCompositionsFiguresAreBesideTheOthersWithTheRatioBOverA) {
+  const nlohmann::json report = benchmarkReport(inputs);
+  ASSERT_TRUE(report.contains("comparison"));
+  EXPECT_EQ(report["settings"]["compare_config"], "rtabmap.yaml");
+  const auto& compositions = report["comparison"]["compositions"];
+  ASSERT_EQ(compositions.size(), 2u);
+  EXPECT_EQ(compositions[0]["composition"], "orbslam2");
+  EXPECT_EQ(compositions[0]["runs_folder"], "runs");
+  EXPECT_EQ(compositions[1]["composition"], "rtabmap");
+  EXPECT_EQ(compositions[1]["runs_folder"], "runs_rtabmap");
+  EXPECT_EQ(compositions[1]["runs"].size(), 3u);
+
+  const auto& ate = comparisonRow(report, "ATE RMSE, final");
+  const double a_ate = inputs.runs[2].final_accuracy->ate_m.rmse;
+  const double b_ate = inputs.compared->runs[1].final_accuracy->ate_m.rmse;
+  EXPECT_DOUBLE_EQ(ate["values"][0].get<double>(), a_ate);
+  EXPECT_DOUBLE_EQ(ate["values"][1].get<double>(), b_ate);
+  EXPECT_DOUBLE_EQ(ate["ratio_b_over_a"].get<double>(), b_ate / a_ate);
+
+  // Tracking pooled over each composition's frames: p50 12.5 ms (A) and 25 ms (B).
+  const auto& tracking = comparisonRow(report, "tracking thread p50");
+  EXPECT_EQ(tracking["unit"], "ms");
+  EXPECT_DOUBLE_EQ(tracking["values"][0].get<double>(), 12.5);
+  EXPECT_DOUBLE_EQ(tracking["values"][1].get<double>(), 25);
+  EXPECT_DOUBLE_EQ(tracking["ratio_b_over_a"].get<double>(), 2);
+  EXPECT_TRUE(tracking["not_applicable"][0].is_null());
+  EXPECT_TRUE(tracking["not_applicable"][1].is_null());
+
+  // The pipeline's process memory (modslam_run's peak RSS): medians 110 and 210 MiB.
+  const auto& rss = comparisonRow(report, "pipeline process peak RSS");
+  EXPECT_DOUBLE_EQ(rss["values"][0].get<double>(), 110);
+  EXPECT_DOUBLE_EQ(rss["values"][1].get<double>(), 210);
+  EXPECT_DOUBLE_EQ(rss["ratio_b_over_a"].get<double>(), 210.0 / 110);
+  // Counts are shown side by side, not divided.
+  EXPECT_FALSE(comparisonRow(report, "matched poses, final").contains("ratio_b_over_a"));
+}
+
+TEST_F(CompositionComparisonTest, AFigureWithoutItsGroupIsNotApplicableWithTheReasonNeverZero) {
+  const nlohmann::json report = benchmarkReport(inputs);
+  // RTAB-Map-style memory iterations, pooled over the three runs' six: 40, 41, 42, 60, 61, 62 ms.
+  const auto& iteration = comparisonRow(report, "memory iteration p50");
+  EXPECT_TRUE(iteration["values"][0].is_null());
+  EXPECT_NE(iteration["not_applicable"][0].get<std::string>().find("ORB-SLAM2-style: no memory group"),
+            std::string::npos);
+  EXPECT_DOUBLE_EQ(iteration["values"][1].get<double>(), 51);
+  EXPECT_TRUE(iteration["not_applicable"][1].is_null());
+  EXPECT_TRUE(iteration["ratio_b_over_a"].is_null());
+  EXPECT_DOUBLE_EQ(comparisonRow(report, "memory iteration CPU p50")["values"][1].get<double>(), 41);
+  EXPECT_DOUBLE_EQ(comparisonRow(report, "memory iteration max")["values"][1].get<double>(), 62);
+  EXPECT_DOUBLE_EQ(comparisonRow(report, "working memory, max (locations)")["values"][1].get<double>(), 13);
+  EXPECT_DOUBLE_EQ(comparisonRow(report, "retrieved from long-term memory")["values"][1].get<double>(), 2);
+  EXPECT_DOUBLE_EQ(
+      report["comparison"]["compositions"][1]["aggregate"]["memory"]["phase_ms"]["words_ms"]["p50_ms"]
+          .get<double>(),
+      5);
+
+  // ORB-SLAM2-style local mapping per keyframe, pooled: 20 and 30 ms in each run.
+  const auto& mapping = comparisonRow(report, "local mapping per keyframe p50");
+  EXPECT_DOUBLE_EQ(mapping["values"][0].get<double>(), 25);
+  EXPECT_TRUE(mapping["values"][1].is_null());
+  EXPECT_NE(mapping["not_applicable"][1].get<std::string>().find("RTAB-Map-style: no local-mapping"),
+            std::string::npos);
+
+  // A percentile of nothing (no loop was corrected) is not measured, not 0 ms.
+  EXPECT_TRUE(comparisonRow(report, "loop correction max")["values"][0].is_null());
+
+  // Each composition's loops where it counts them: A's loop-closing group closed none, B's memory one.
+  const auto& loops = comparisonRow(report, "loops closed");
+  EXPECT_DOUBLE_EQ(loops["values"][0].get<double>(), 0);
+  EXPECT_DOUBLE_EQ(loops["values"][1].get<double>(), 1);
+}
+
+TEST_F(CompositionComparisonTest, MarkdownShowsTheTableTheReasonsAndTheRatios) {
+  const nlohmann::json report = benchmarkReport(inputs);
+  const std::string md = benchmarkMarkdown(report);
+  EXPECT_NE(md.find("## Compositions side by side"), std::string::npos) << md;
+  EXPECT_NE(md.find("| | figure | **A: orbslam2** | **B: rtabmap** | B / A |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| tracking | tracking thread p50 (ms) | 12.50 | 25.00 | ×2 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| per_iteration | memory iterations per run | n/a [1] | 2 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("|  | local mapping per keyframe p50 (ms) | 25.00 | n/a [2] | - |"), std::string::npos)
+      << md;
+  EXPECT_NE(md.find("[1] ORB-SLAM2-style: no memory group"), std::string::npos) << md;
+  EXPECT_NE(md.find("[2] RTAB-Map-style: no local-mapping"), std::string::npos) << md;
+  EXPECT_NE(md.find("runs in `runs_rtabmap/`"), std::string::npos) << md;
+  const std::string summary = benchmarkSummary(report);
+  EXPECT_NE(summary.find("B: rtabmap"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("n/a [1]"), std::string::npos) << summary;
+}
+
+TEST_F(BenchmarkReportTest, OneConfigHasNoComparison) {
+  const nlohmann::json report = benchmarkReport(inputs);
+  EXPECT_FALSE(report.contains("comparison"));
+  EXPECT_EQ(benchmarkMarkdown(report).find("Compositions side by side"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace modslam
