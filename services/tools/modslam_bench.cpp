@@ -1,6 +1,8 @@
 // modslam_bench: one command for trustworthy numbers. Runs the pipeline on a dataset N times (in-process, or
 // as the three DDS processes), runs OpenCV's RGB-D odometry over the same frames as a peer baseline, and
 // writes OUT/report.json (every figure), OUT/report.md (the tables, rendered from report.json) and PNG plots.
+// With --compare-config, a second composition's runs alternate with the first's over the same frames, and the
+// report puts the two side by side.
 // docs/benchmarks.md explains each figure and how it is measured.
 #include <fstream>
 #include <iostream>
@@ -85,6 +87,21 @@ void runBaselines(BenchmarkInputs& inputs, const std::vector<OdometryBaselineKin
   }
 }
 
+RunFigures benchmarkRun(const BenchmarkSettings& settings, int index, const Dataset& dataset,
+                        std::size_t frames) {
+  std::cout << "run " << index + 1 << "/" << settings.runs << " of " << settings.config.filename().string()
+            << " (" << benchmarkModeName(settings.mode) << ", " << pacingName(settings.pacing) << ", "
+            << frames << " frames) ..." << std::flush;
+  RunFigures run = analyseRun(runPipelineOnce(settings, index, frames), dataset, frames);
+  if (!run.succeeded)
+    std::cout << " failed: " << run.failure << "\n";
+  else if (run.final_accuracy)
+    std::printf(" ATE %.2f cm, %.1f fps\n", 100 * run.final_accuracy->ate_m.rmse, run.fps);
+  else
+    std::printf(" %.1f fps (%s)\n", run.fps, run.accuracy_note.c_str());
+  return run;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -96,10 +113,15 @@ int main(int argc, char** argv) {
   std::filesystem::path references =
       std::filesystem::path(MODSLAM_SOURCE_DIR) / "bench" / "reference_values.yaml";
   std::string pacing = pacingName(Pacing::kRealtime);
+  std::filesystem::path compare_config;
   app.add_option("--dataset", settings.dataset, "dataset folder (TUM / synthetic, EuRoC, KITTI)")
       ->required()
       ->check(CLI::ExistingDirectory);
   app.add_option("--config", settings.config, "camera/composition config (default: chosen from the dataset)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--compare-config", compare_config,
+                 "a second config (e.g. the other composition) run as often over the same frames, its runs "
+                 "alternating with --config's; the report shows the two side by side, B / A")
       ->check(CLI::ExistingFile);
   app.add_option("--mode", mode,
                  "inprocess (modslam_run) or dds (modslam_play -> modslamd -> modslam_record)")
@@ -142,19 +164,23 @@ int main(int argc, char** argv) {
     BenchmarkInputs inputs;
     inputs.settings = settings;
     inputs.dataset = dataset.get();
+    inputs.composition = composition.name();
     inputs.references = referenceValuesFor(references, settings.dataset);
+    BenchmarkSettings compared_settings = settings;
+    if (!compare_config.empty()) {
+      compared_settings.config = std::filesystem::absolute(compare_config);
+      compared_settings.runs_folder = "runs_" + compared_settings.config.stem().string();
+      inputs.compared = ComparedComposition{compared_settings.config,
+                                            Composition::load(compared_settings.config).name(),
+                                            compared_settings.runs_folder,
+                                            {}};
+    }
+    // Alternating, so that the machine's load (its speed varies between sessions and within one) falls on
+    // both compositions alike.
     for (int i = 0; i < settings.runs; ++i) {
-      std::cout << "run " << i + 1 << "/" << settings.runs << " (" << mode << ", " << pacing << ", " << frames
-                << " frames) ..." << std::flush;
-      const RunRecord record = runPipelineOnce(settings, i, frames);
-      inputs.runs.push_back(analyseRun(record, *dataset, frames));
-      const RunFigures& run = inputs.runs.back();
-      if (!run.succeeded)
-        std::cout << " failed: " << run.failure << "\n";
-      else if (run.final_accuracy)
-        std::printf(" ATE %.2f cm, %.1f fps\n", 100 * run.final_accuracy->ate_m.rmse, run.fps);
-      else
-        std::printf(" %.1f fps (%s)\n", run.fps, run.accuracy_note.c_str());
+      inputs.runs.push_back(benchmarkRun(settings, i, *dataset, frames));
+      if (inputs.compared)
+        inputs.compared->runs.push_back(benchmarkRun(compared_settings, i, *dataset, frames));
     }
     runBaselines(inputs, parseBaselines(baselines));
     inputs.plots = writeBenchmarkPlots(inputs, settings.out);
@@ -163,7 +189,10 @@ int main(int argc, char** argv) {
     std::ofstream(settings.out / "report.md") << benchmarkMarkdown(report);
     std::cout << "\n"
               << benchmarkSummary(report) << "report: " << (settings.out / "report.md").string() << "\n";
-    return report["runs_succeeded"].get<int>() > 0 ? 0 : 1;
+    // A comparison needs a successful run of each composition.
+    const bool compared_ok =
+        !report.contains("comparison") || report["comparison"]["compositions"][1]["runs_succeeded"] > 0;
+    return report["runs_succeeded"].get<int>() > 0 && compared_ok ? 0 : 1;
   } catch (const std::exception& e) {
     std::cerr << "modslam_bench: " << e.what() << "\n";
     return 1;

@@ -107,6 +107,78 @@ TEST(BenchmarkTool, AStereoDatasetIsMeasuredAndSaysItHasNoRgbdBaseline) {
   EXPECT_NE(md.find("Baselines: none for this dataset: it is stereo"), std::string::npos);
 }
 
+const nlohmann::json& comparisonRow(const nlohmann::json& report, const std::string& figure) {
+  for (const auto& row : report["comparison"]["rows"])
+    if (row["figure"] == figure) return row;
+  ADD_FAILURE() << "no comparison row " << figure;
+  static const nlohmann::json missing;
+  return missing;
+}
+
+// Issue 16: both compositions over the same frames in one invocation, side by side.
+TEST(BenchmarkTool, TwoCompositionsRunOverTheSameFramesAndAreReportedSideBySide) {
+  const auto sequence = testing::cachedSyntheticSequence("loop", 600, false, 1.0, 90);
+  const std::filesystem::path configs = std::filesystem::path(MODSLAM_SOURCE_DIR) / "bringup" / "config";
+  // Paced, so that every frame is tracked by both whatever else loads the machine.
+  const nlohmann::json report = runBench(
+      sequence, "compositions",
+      "--config " + (configs / "synthetic_rgbd.yaml").string() + " --compare-config " +
+          (configs / "synthetic_rgbd_rtabmap.yaml").string() + " --runs 1 --pacing paced --baselines none");
+  ASSERT_TRUE(report.contains("comparison")) << report.dump().substr(0, 2000);
+  const auto& compositions = report["comparison"]["compositions"];
+  EXPECT_EQ(compositions[0]["composition"], "orbslam2");
+  EXPECT_EQ(compositions[1]["composition"], "rtabmap");
+  ASSERT_EQ(compositions[0]["runs_succeeded"].get<int>(), 1);
+  ASSERT_EQ(compositions[1]["runs_succeeded"].get<int>(), 1);
+  // The RTAB-Map-style run's long-term memory is in its own run's folder, beside nothing of A's.
+  const auto out = kWork / "compositions";
+  EXPECT_EQ(compositions[1]["runs_folder"], "runs_synthetic_rgbd_rtabmap");
+  EXPECT_TRUE(std::filesystem::exists(out / "runs_synthetic_rgbd_rtabmap" / "0" / "long_term_memory.db"));
+  EXPECT_TRUE(std::filesystem::exists(out / "runs" / "0" / "timings.json"));
+  EXPECT_FALSE(std::filesystem::exists(out / "runs" / "0" / "long_term_memory.db"));
+
+  // Both tracked every frame accurately; the ratio is B's figure over A's, from this one invocation.
+  for (const char* figure : {"ATE RMSE, final", "ATE RMSE, online"}) {
+    const auto& row = comparisonRow(report, figure);
+    for (int i = 0; i < 2; ++i)
+      EXPECT_LT(row["values"][i].get<double>(), 0.02) << figure << " " << i;
+    EXPECT_DOUBLE_EQ(row["ratio_b_over_a"].get<double>(),
+                     row["values"][1].get<double>() / row["values"][0].get<double>());
+  }
+  EXPECT_EQ(comparisonRow(report, "matched poses, final")["values"], nlohmann::json({90, 90}));
+  for (const char* figure :
+       {"tracking thread p50", "tracking thread p99", "features p50", "all threads' CPU per frame"}) {
+    const auto& row = comparisonRow(report, figure);
+    EXPECT_GT(row["values"][0].get<double>(), 0) << figure;
+    EXPECT_GT(row["values"][1].get<double>(), 0) << figure;
+    EXPECT_DOUBLE_EQ(row["ratio_b_over_a"].get<double>(),
+                     row["values"][1].get<double>() / row["values"][0].get<double>());
+  }
+  const auto& rss = comparisonRow(report, "pipeline process peak RSS");
+  EXPECT_GT(rss["values"][0].get<double>(), 20);
+  EXPECT_GT(rss["values"][1].get<double>(), 20);
+
+  // Per iteration: ORB-SLAM2-style local mapping per keyframe, RTAB-Map-style memory iterations; each n/a
+  // for the other, with the reason.
+  const auto& iteration = comparisonRow(report, "memory iteration p50");
+  EXPECT_TRUE(iteration["values"][0].is_null());
+  EXPECT_TRUE(iteration["not_applicable"][0].is_string());
+  EXPECT_GT(iteration["values"][1].get<double>(), 0);
+  // Two locations per second of a 3 s clip.
+  EXPECT_GE(comparisonRow(report, "memory iterations per run")["values"][1].get<double>(), 4);
+  EXPECT_GE(comparisonRow(report, "working memory, max (locations)")["values"][1].get<double>(), 1);
+  const auto& mapping = comparisonRow(report, "local mapping per keyframe p50");
+  EXPECT_GT(mapping["values"][0].get<double>(), 0);
+  EXPECT_TRUE(mapping["values"][1].is_null());
+  EXPECT_TRUE(mapping["not_applicable"][1].is_string());
+  EXPECT_GT(comparisonRow(report, "keyframes mapped per run")["values"][0].get<double>(), 3);
+
+  std::ifstream md_file(out / "report.md");
+  const std::string md((std::istreambuf_iterator<char>(md_file)), {});
+  EXPECT_NE(md.find("| | figure | **A: orbslam2** | **B: rtabmap** | B / A |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| memory iteration p50 (ms) | n/a ["), std::string::npos) << md;
+}
+
 // Over DDS the pose is timed from the sensor's publish to the subscriber's receipt, and modslam_record
 // (--run-out) rebuilds the stage timings and the final trajectory from modslamd's topics.
 TEST(BenchmarkTool, DdsModeRunsTheThreeProcesses) {
