@@ -8,7 +8,8 @@
 # found again only after its locations come back from long-term memory.
 # Prints: working memory's largest size against its limit plus the retrieval allowance, long-term memory's
 # growth, the iteration time's p99 against the budget + 20%, the mean iteration time (wall and thread CPU)
-# per 1000 frames, the loops closed with a retrieved location, and sqlite3's integrity check of the
+# per 1000 frames and its ratios (last / first 1000, and each 1000 / the same 1000 of the previous lap),
+# the loops closed with a retrieved location, and sqlite3's integrity check of the
 # database. Run on an otherwise idle machine: wall times include whatever else the cores run.
 # Usage: bench/memory_bounded.sh [BUILD_DIR] [OUT_DIR]   (defaults build/release, BUILD_DIR/bench/memory)
 set -euo pipefail
@@ -68,6 +69,15 @@ full = next((b for b in blocks if b[3] >= limit), None)
 if full and full is not last:
     print(f"last 1000 frames / first 1000 with working memory full (frames {full[0] * 1000}-): "
           f"{last[1] / full[1]:.2f} wall, {last[2] / full[2]:.2f} CPU")
+# A lap is 2000 frames: the first has no loop, and within a later lap the cost follows the place (how many
+# loops close there, how far their corrections move the locations). Like with like: the same 1000 frames
+# of the previous lap, once working memory is full and loops close.
+for b, mean_wall, mean_cpu, _ in blocks:
+    before = next((p for p in blocks if p[0] == b - 2), None)
+    if before and before[0] >= 2:
+        print(f"frames {b * 1000}-{(b + 1) * 1000 - 1} / the same frames of the previous lap "
+              f"({before[0] * 1000}-{(before[0] + 1) * 1000 - 1}): {mean_wall / before[1]:.2f} wall, "
+              f"{mean_cpu / before[2]:.2f} CPU")
 print(f"loops: {memory['loops_closed']} closed, {memory['loops_closed_with_retrieved']} with a location "
       f"retrieved from long-term memory")
 PY
