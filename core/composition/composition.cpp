@@ -1,5 +1,9 @@
 #include "core/composition/composition.hpp"
 
+#include <algorithm>
+#include <iterator>
+#include <vector>
+
 namespace modslam {
 
 Composition::Composition(YAML::Node root, std::string origin)
@@ -26,27 +30,67 @@ YAML::Node merge(const YAML::Node& base, const YAML::Node& child) {
   return merged;
 }
 
-YAML::Node loadWithExtends(const std::filesystem::path& file, int depth) {
-  if (depth > 8) throw ConfigError(file.string() + ": 'extends' chain is too deep (a cycle?)");
+// A longer `extends` chain is refused: no composition needs so many layers.
+constexpr std::size_t kMaxExtendsFiles = 9;
+
+// The files `extends` names: one file or a list of them, each relative to the file that names it.
+std::vector<std::filesystem::path> basesOf(const YAML::Node& extends, const std::filesystem::path& file) {
+  const ConfigError malformed(file.string() + ": 'extends' must name a file or a list of files");
+  std::vector<std::filesystem::path> bases;
+  if (extends.IsScalar()) {
+    bases.push_back(file.parent_path() / extends.as<std::string>());
+  } else if (extends.IsSequence() && extends.size() > 0) {
+    for (const auto& name : extends) {
+      if (!name.IsScalar()) throw malformed;
+      bases.push_back(file.parent_path() / name.as<std::string>());
+    }
+  } else {
+    throw malformed;
+  }
+  return bases;
+}
+
+// `chain` holds the files being loaded, the outermost first: a base already on it is a cycle. A file may
+// still be reached twice on different branches (two bases extending the same file), which is no cycle.
+YAML::Node loadWithExtends(const std::filesystem::path& file, std::vector<std::filesystem::path>& chain) {
+  const auto same_file = [&](const std::filesystem::path& other) {
+    return std::filesystem::weakly_canonical(other) == std::filesystem::weakly_canonical(file);
+  };
+  if (const auto repeat = std::find_if(chain.begin(), chain.end(), same_file); repeat != chain.end()) {
+    std::string cycle;
+    for (auto it = repeat; it != chain.end(); ++it)
+      cycle += it->string() + " -> ";
+    throw ConfigError(chain.back().string() + ": 'extends' cycle: " + cycle + file.string());
+  }
+  if (chain.size() >= kMaxExtendsFiles)
+    throw ConfigError(file.string() + ": 'extends' chain is too deep (more than " +
+                      std::to_string(kMaxExtendsFiles) + " files)");
   YAML::Node root;
   try {
     root = YAML::LoadFile(file.string());
   } catch (const YAML::BadFile&) {
-    throw ConfigError(file.string() + ": cannot open composition file");
+    throw ConfigError(file.string() + ": cannot open composition file" +
+                      (chain.empty() ? "" : " (named by 'extends' in " + chain.back().string() + ")"));
   } catch (const YAML::Exception& e) {
     throw ConfigError(file.string() + ": not valid YAML: " + e.what());
   }
   if (!root.IsMap() || !root["extends"]) return root;
-  const auto base_path = file.parent_path() / root["extends"].as<std::string>();
-  YAML::Node base = loadWithExtends(base_path, depth + 1);
+  // Bases merge in the order listed, each over the ones before; the file's own keys go over them all.
+  const std::vector<std::filesystem::path> bases = basesOf(root["extends"], file);
+  chain.push_back(file);
+  YAML::Node merged = loadWithExtends(bases.front(), chain);
+  for (auto base = std::next(bases.begin()); base != bases.end(); ++base)
+    merged = merge(merged, loadWithExtends(*base, chain));
+  chain.pop_back();
   root.remove("extends");
-  return merge(base, root);
+  return merge(merged, root);
 }
 
 }  // namespace
 
 Composition Composition::load(const std::filesystem::path& file) {
-  return Composition(loadWithExtends(file, 0), file.string());
+  std::vector<std::filesystem::path> chain;
+  return Composition(loadWithExtends(file, chain), file.string());
 }
 
 Composition Composition::parse(const std::string& yaml_text, const std::string& origin) {

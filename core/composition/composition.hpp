@@ -1,14 +1,16 @@
 // A composition is data: a YAML file naming the component that fills each slot of the pipeline, with its
 // parameters, e.g.
 //
-//   composition: orbslam2_rgbd
-//   tracking:
+//   composition: orbslam2
+//   features:
 //     extractor: {component: orb_extractor, params: {features: 1000}}
 //
-// Sections (tracking, mapping, ...) hold slots; a slot is a map with `component` and optional `params`.
-// Pipelines ask for the slots they have; `finish()` then rejects any section or slot nobody asked for.
-// `extends: other.yaml` (relative to the file) starts from another composition and overrides it key by key;
-// changing a slot's component replaces that slot whole.
+// Sections (features, tracking, mapping, ...) hold slots; a slot is a map with `component` and optional
+// `params`. Pipelines ask for the slots they have; `finish()` then rejects any section or slot nobody asked
+// for. `extends: other.yaml` starts from another file and overrides it key by key; changing a slot's
+// component replaces that slot whole. `extends: [a.yaml, b.yaml]` merges several, each over the ones before
+// it, so a block of its own (bringup/compositions/features.yaml) can be shared by two compositions, or one
+// override file added to configs of either. Paths are relative to the file that names them.
 #pragma once
 
 #include <filesystem>
@@ -22,14 +24,15 @@
 namespace modslam {
 
 struct SlotConfig {
-  std::string path;       // e.g. "tracking.extractor"
+  std::string path;       // e.g. "features.extractor"
   std::string component;  // registered name
   Parameters parameters;
 };
 
 class Composition {
  public:
-  // Throws ConfigError naming the file for unreadable or non-map YAML; resolves `extends`.
+  // Throws ConfigError naming the file for unreadable or non-map YAML; resolves `extends` (a cycle, a chain
+  // of more than 9 files or a malformed `extends` is an error naming the file that says it).
   static Composition load(const std::filesystem::path& file);
   static Composition parse(const std::string& yaml_text, const std::string& origin = "<string>");
 

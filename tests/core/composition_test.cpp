@@ -167,3 +167,121 @@ TEST(Composition, ExtendsOverridesKeyByKeyAndReplacesSwappedSlots) {
 
 }  // namespace
 }  // namespace modslam
+
+namespace modslam {
+namespace {
+
+// A scratch directory of YAML files for the `extends` tests, removed afterwards.
+class YamlFiles {
+ public:
+  explicit YamlFiles(const std::string& name)
+      : dir_(std::filesystem::temp_directory_path() / ("modslam_composition_" + name)) {
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+  }
+  ~YamlFiles() { std::filesystem::remove_all(dir_); }
+  YamlFiles(const YamlFiles&) = delete;
+  YamlFiles& operator=(const YamlFiles&) = delete;
+
+  std::filesystem::path write(const std::string& name, const std::string& text) const {
+    const auto path = dir_ / name;
+    std::filesystem::create_directories(path.parent_path());
+    std::ofstream(path) << text;
+    return path;
+  }
+  std::filesystem::path path(const std::string& name) const { return dir_ / name; }
+
+ private:
+  std::filesystem::path dir_;
+};
+
+int cellsOf(Composition& composition, const std::string& slot) {
+  return static_cast<int>(
+      testRegistry().create<ExtractorSlot>(composition.slot("tracking", slot))->extract(GreyImage{1}).size());
+}
+
+TEST(Composition, ExtendsSeveralBasesMergesThemInOrderThenTheFileItself) {
+  const YamlFiles files("extends_list");
+  files.write("a.yaml",
+              "composition: a\n"
+              "tracking:\n"
+              "  extractor: {component: grid_extractor, params: {cells: 3}}\n"
+              "  other: {component: grid_extractor, params: {cells: 2}}\n"
+              "  third: {component: grid_extractor, params: {cells: 2}}\n");
+  files.write("b.yaml", "tracking:\n  extractor: {params: {cells: 5}}\n  third: {params: {cells: 7}}\n");
+  files.write("c.yaml", "tracking:\n  other: {component: null_extractor}\n");
+  auto child = Composition::load(files.write("configs/child.yaml",
+                                             "extends: [../a.yaml, ../b.yaml, ../c.yaml]\n"
+                                             "tracking:\n  third: {params: {cells: 9}}\n"));
+  EXPECT_EQ(child.name(), "a");
+  EXPECT_EQ(cellsOf(child, "extractor"), 5);  // b over a
+  EXPECT_EQ(cellsOf(child, "other"), 0);      // c swapped the component: a's `cells` is gone with it
+  EXPECT_EQ(cellsOf(child, "third"), 9);      // the file's own keys over every base
+
+  auto reversed =
+      Composition::load(files.write("configs/reversed.yaml", "extends: [../b.yaml, ../a.yaml]\n"));
+  EXPECT_EQ(cellsOf(reversed, "extractor"), 3);  // a, listed last, wins
+}
+
+TEST(Composition, ExtendsSharingABaseIsNoCycle) {
+  const YamlFiles files("extends_diamond");
+  files.write("shared.yaml", "tracking:\n  extractor: {component: grid_extractor, params: {cells: 3}}\n");
+  files.write("left.yaml", "extends: shared.yaml\ncomposition: left\n");
+  files.write("right.yaml", "extends: shared.yaml\ntracking:\n  extractor: {params: {cells: 4}}\n");
+  auto both = Composition::load(files.write("both.yaml", "extends: [left.yaml, right.yaml]\n"));
+  EXPECT_EQ(both.name(), "left");
+  EXPECT_EQ(cellsOf(both, "extractor"), 4);
+}
+
+TEST(Composition, ExtendsCycleIsRefusedNamingTheFiles) {
+  const YamlFiles files("extends_cycle");
+  files.write("a.yaml", "extends: [b.yaml]\n");
+  files.write("b.yaml", "extends: [c.yaml, ./a.yaml]\n");  // another spelling of a.yaml
+  files.write("c.yaml", "composition: c\n");
+  const auto message = errorOf([&] { Composition::load(files.write("start.yaml", "extends: a.yaml\n")); });
+  EXPECT_NE(message.find("'extends' cycle"), std::string::npos) << message;
+  EXPECT_NE(message.find("a.yaml -> "), std::string::npos) << message;
+  EXPECT_NE(message.find("b.yaml -> "), std::string::npos) << message;
+  EXPECT_EQ(message.find("c.yaml"), std::string::npos) << message;  // not on the cycle
+
+  const auto itself = errorOf([&] { Composition::load(files.write("self.yaml", "extends: [self.yaml]\n")); });
+  EXPECT_NE(itself.find("'extends' cycle"), std::string::npos) << itself;
+}
+
+// "f<i>.yaml". Strings here are built by appending: GCC 12 at -O3 warns (-Wrestrict, a false positive) on
+// "literal" + std::to_string(i).
+std::string numberedFile(int i) {
+  std::string name = "f";
+  name += std::to_string(i);
+  name += ".yaml";
+  return name;
+}
+
+TEST(Composition, ExtendsChainOfMoreThanNineFilesIsRefused) {
+  const YamlFiles files("extends_depth");
+  files.write("f9.yaml", "composition: deep\n");
+  for (int i = 0; i < 9; ++i) {
+    std::string text = "extends: ";
+    text += numberedFile(i + 1);
+    files.write(numberedFile(i), text);
+  }
+  EXPECT_EQ(Composition::load(files.path("f1.yaml")).name(), "deep");               // 9 files
+  const auto message = errorOf([&] { Composition::load(files.path("f0.yaml")); });  // 10 files
+  EXPECT_NE(message.find("too deep"), std::string::npos) << message;
+}
+
+TEST(Composition, ExtendsErrorsNameTheFileThatSaysExtends) {
+  const YamlFiles files("extends_errors");
+  const auto missing =
+      errorOf([&] { Composition::load(files.write("child.yaml", "extends: [missing.yaml]\n")); });
+  EXPECT_NE(missing.find("missing.yaml: cannot open composition file"), std::string::npos) << missing;
+  EXPECT_NE(missing.find("child.yaml"), std::string::npos) << missing;
+  for (const char* wrong : {"extends: []\n", "extends: {base: a.yaml}\n", "extends: [[a.yaml]]\n"}) {
+    const auto message = errorOf([&] { Composition::load(files.write("wrong.yaml", wrong)); });
+    EXPECT_NE(message.find("wrong.yaml: 'extends' must name a file or a list of files"), std::string::npos)
+        << wrong << message;
+  }
+}
+
+}  // namespace
+}  // namespace modslam
