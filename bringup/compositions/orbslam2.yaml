@@ -1,15 +1,12 @@
 # ORB-SLAM2-style composition: tracking, mapping and loop-closing groups.
-# Camera configs in bringup/config/ extend this file and add their `camera` section.
+# Tracking's extractor, depth / stereo association, matcher and pose optimiser are the `features` section of
+# features.yaml, shared with rtabmap.yaml. Camera configs in bringup/config/ extend this file and add their
+# `camera` section.
 composition: orbslam2
+extends: features.yaml
 
 tracking:
-  extractor: {component: orb_extractor, params: {features: 1000, levels: 8, scale_factor: 1.2,
-                                                  fast_threshold: 20, min_fast_threshold: 7}}
-  rgbd_depth: {component: rgbd_depth_association, params: {min_depth: 0.1, max_depth: 8.0}}
-  stereo_depth: {component: stereo_depth_association}
   motion: {component: constant_velocity}
-  matcher: {component: projection_matcher, params: {max_descriptor_distance: 0.39, ratio: 0.8}}
-  pose: {component: ceres_pose_optimizer, params: {rounds: 4, iterations_per_round: 10}}
   relocalizer: {component: pnp_relocalizer}
   landmarks: {component: depth_landmark_creator, params: {close_depth_baselines: 40, min_new: 100}}
   keyframes: {component: orbslam_keyframe_policy, params: {max_frames: 30}}

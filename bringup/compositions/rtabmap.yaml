@@ -1,19 +1,15 @@
 # RTAB-Map-style composition (the thesis's modular RTAB-Map): odometry at frame rate; at the detection rate a
 # memory iteration per location: rehearsal, working memory, Bayes-filter loop detection, retrieval from and
 # transfer to an SQLite long-term memory, loop verification and a pose graph.
-# The F, C2 and X slots are the ORB-SLAM2 composition's components with the same blocks (orbslam2.yaml's
-# tracking.extractor, rgbd_depth, stereo_depth, matcher and pose); camera configs in bringup/config/ extend
-# this file and add their `camera` section.
+# Odometry's extractor, depth / stereo association, matcher and pose optimiser are the `features` section of
+# features.yaml, the block the ORB-SLAM2 composition (orbslam2.yaml) reads too. Camera configs in
+# bringup/config/ extend this file and add their `camera` section.
 composition: rtabmap
+extends: features.yaml
 
 odometry:
-  extractor: {component: orb_extractor, params: {features: 1000, levels: 8, scale_factor: 1.2,
-                                                  fast_threshold: 20, min_fast_threshold: 7}}
-  rgbd_depth: {component: rgbd_depth_association, params: {min_depth: 0.1, max_depth: 8.0}}
-  stereo_depth: {component: stereo_depth_association}
-  matcher: {component: projection_matcher, params: {max_descriptor_distance: 0.39, ratio: 0.8}}
-  pose: {component: ceres_pose_optimizer, params: {rounds: 4, iterations_per_round: 10}}
-  # RTAB-Map's F2M: a local feature map of the last keyframes, tracked with the matcher and pose slots.
+  # RTAB-Map's F2M: a local feature map of the last keyframes, tracked with the features.matcher and
+  # features.pose slots.
   estimator: {component: frame_to_map_odometry}
   settings:
     input_queue: 4

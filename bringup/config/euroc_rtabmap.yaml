@@ -2,5 +2,5 @@
 # mav0/cam*/sensor.yaml, rectified on load; the extractor as euroc.yaml's.
 extends: ../compositions/rtabmap.yaml
 camera: {calibration: dataset}
-odometry:
+features:
   extractor: {params: {features: 1200}}

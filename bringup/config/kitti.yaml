@@ -4,9 +4,10 @@
 # observations for the pose, which pin the rotation.
 extends: ../compositions/orbslam2.yaml
 camera: {calibration: dataset}
-tracking:
+features:
   extractor: {params: {features: 2000}}
   stereo_depth: {params: {max_depth: 400}}
+tracking:
   keyframes: {params: {max_frames: 10}}
   landmarks: {params: {close_depth_baselines: 35}}
   settings: {close_depth_baselines: 35}

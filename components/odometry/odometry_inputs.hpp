@@ -21,7 +21,7 @@ struct OdometryInput {
   PinholeCamera camera;                  // ideal (undistorted) pinhole camera of the left/colour image
   double bf = 0;                         // baseline * fx (virtual for RGB-D)
   double stamp = 0;
-  // The composition's shared C2 and X components (odometry.matcher, odometry.pose), never null.
+  // The composition's shared C2 and X components (features.matcher, features.pose), never null.
   CComponent<ProjectionMatchInput, C2FeatureLandmark>* matcher = nullptr;
   XComponent<PoseOptimizationInput>* pose_optimiser = nullptr;
   // The RGB-D calibration of an RGB-D frame (depth units, lens distortion, unregistered depth), which

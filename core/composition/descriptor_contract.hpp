@@ -15,7 +15,7 @@ namespace modslam {
 
 // A filled slot whose component may compare descriptors.
 struct DescriptorConsumer {
-  std::string slot;                     // e.g. "tracking.matcher"
+  std::string slot;                     // e.g. "features.matcher"
   std::string component;                // its registered name, e.g. "projection_matcher"
   const Component* instance = nullptr;  // nullptr: the optional slot is empty and is skipped
 };

@@ -6,21 +6,24 @@ namespace modslam {
 
 OdometrySlots OdometrySlots::fromComposition(Composition& c, const ComponentRegistry& r,
                                              const CameraCalibration& calibration) {
+  refuseGroupCopiesOfSharedSlots(c, "odometry");
   OdometrySlots s;
-  s.features = FeatureSlots::fromComposition(c, r, calibration, "odometry");
-  s.matcher = r.create<CComponent<ProjectionMatchInput, C2FeatureLandmark>>(c.slot("odometry", "matcher"));
-  s.pose = r.create<XComponent<PoseOptimizationInput>>(c.slot("odometry", "pose"));
+  s.features = FeatureSlots::fromComposition(c, r, calibration);
+  s.matcher =
+      r.create<CComponent<ProjectionMatchInput, C2FeatureLandmark>>(c.slot(kFeaturesSection, "matcher"));
+  s.pose = r.create<XComponent<PoseOptimizationInput>>(c.slot(kFeaturesSection, "pose"));
   s.estimator = r.create<OdometryComponent>(c.slot("odometry", "estimator"));
-  const auto consumer = [&](const char* slot, const Component* instance) {
-    return DescriptorConsumer{"odometry." + std::string(slot),
-                              instance ? c.slot("odometry", slot).component : std::string(), instance};
+  const auto consumer = [&](const std::string& section, const char* slot, const Component* instance) {
+    return DescriptorConsumer{section + "." + slot,
+                              instance ? c.slot(section, slot).component : std::string(), instance};
   };
-  checkDescriptorContract(
-      producedDescriptors("odometry.extractor", c.slot("odometry", "extractor").component,
-                          *s.features.extractor),
-      {consumer("stereo_depth", s.features.stereo_depth.get()),
-       consumer("rgbd_depth", s.features.rgbd_depth.get()), consumer("matcher", s.matcher.get()),
-       consumer("pose", s.pose.get()), consumer("estimator", s.estimator.get())});
+  const SlotConfig extractor = c.slot(kFeaturesSection, "extractor");
+  checkDescriptorContract(producedDescriptors(extractor.path, extractor.component, *s.features.extractor),
+                          {consumer(kFeaturesSection, "stereo_depth", s.features.stereo_depth.get()),
+                           consumer(kFeaturesSection, "rgbd_depth", s.features.rgbd_depth.get()),
+                           consumer(kFeaturesSection, "matcher", s.matcher.get()),
+                           consumer(kFeaturesSection, "pose", s.pose.get()),
+                           consumer("odometry", "estimator", s.estimator.get())});
   return s;
 }
 

@@ -20,11 +20,12 @@
 
 namespace modslam {
 
-// The slots of the `odometry` section.
+// The slots of the `odometry` section and of the `features` section it shares with the ORB-SLAM2-style
+// tracking group.
 struct OdometrySlots {
-  FeatureSlots features;  // odometry.extractor, rgbd_depth / stereo_depth: the same F as tracking's
-  std::shared_ptr<CComponent<ProjectionMatchInput, C2FeatureLandmark>> matcher;
-  std::shared_ptr<XComponent<PoseOptimizationInput>> pose;
+  FeatureSlots features;  // features.extractor, rgbd_depth / stereo_depth: the same F as tracking's
+  std::shared_ptr<CComponent<ProjectionMatchInput, C2FeatureLandmark>> matcher;  // features.matcher
+  std::shared_ptr<XComponent<PoseOptimizationInput>> pose;                       // features.pose
   std::shared_ptr<OdometryComponent> estimator;
 
   // Throws ConfigError when a slot refuses the extractor's descriptors (the descriptor contract).

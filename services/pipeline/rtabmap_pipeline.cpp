@@ -47,7 +47,7 @@ RtabmapPipeline::RtabmapPipeline(Composition& composition, const ComponentRegist
       results_(settings.result_capacity, settings.result_policy),
       locations_(settings.location_capacity, OverflowPolicy::kBlock) {
   OdometrySlots odometry_slots = OdometrySlots::fromComposition(composition, registry, calibration);
-  const SlotConfig extractor = composition.slot("odometry", "extractor");
+  const SlotConfig extractor = composition.slot(kFeaturesSection, "extractor");
   const DescriptorKind descriptors =
       producedDescriptors(extractor.path, extractor.component, *odometry_slots.features.extractor);
   FrameFeatures geometry(odometry_slots.features, calibration);

@@ -14,7 +14,7 @@ constexpr std::size_t kLoopQueueCapacity = 256;
 // The descriptors of the tracking group's extractor, for the mapping and loop-closing groups' descriptor
 // contract (from a throwaway instance: the tracking group builds its own later).
 DescriptorKind extractorDescriptors(Composition& composition, const ComponentRegistry& registry) {
-  const SlotConfig slot = composition.slot("tracking", "extractor");
+  const SlotConfig slot = composition.slot(kFeaturesSection, "extractor");
   return producedDescriptors(slot.path, slot.component,
                              *registry.create<FComponent<ImageFeatureInput>>(slot));
 }

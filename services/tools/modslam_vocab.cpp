@@ -3,12 +3,13 @@
 //   modslam_vocab train --images <dir or files...> --out FILE [--config YAML] [--k 10] [--levels 6]
 //                       [--seed 1]
 //   modslam_vocab info FILE
-// Training extracts features with whichever extractor the composition's tracking.extractor slot selects, with
-// its parameters (without --config: orb_extractor with its defaults, which the shipped ORB-SLAM2 composition
-// uses too: 1000 features, 8 levels, scale 1.2; the tool runs from any directory), so
-// the vocabulary matches the descriptors the pipeline quantises, whatever their kind. It writes ORB-SLAM2's
-// text format (ORBvoc.txt layout) with as many descriptor fields per node as the extractor's descriptors have
-// bytes, which dbow2_vocabulary loads and checks against the extractor's kind at start-up.
+// Training extracts features with whichever extractor the composition's features.extractor slot selects
+// (the block both compositions read), with its parameters (without --config: orb_extractor with its
+// defaults, which the shipped compositions use too: 1000 features, 8 levels, scale 1.2; the tool runs from
+// any directory), so the vocabulary matches the descriptors the pipeline quantises, whatever their kind. It
+// writes ORB-SLAM2's text format (ORBvoc.txt layout) with as many descriptor fields per node as the
+// extractor's descriptors have bytes, which dbow2_vocabulary loads and checks against the extractor's kind at
+// start-up.
 #include <algorithm>
 #include <cctype>
 #include <chrono>
@@ -70,11 +71,11 @@ int train(const std::vector<std::string>& image_arguments, const std::string& ou
   const std::vector<std::filesystem::path> images = collectImages(image_arguments);
   if (images.empty()) throw std::runtime_error("no png/jpg images found");
   modslam::Composition composition =
-      config.empty() ? modslam::Composition::parse("tracking: {extractor: {component: orb_extractor}}",
+      config.empty() ? modslam::Composition::parse("features: {extractor: {component: orb_extractor}}",
                                                    "the default extractor")
                      : modslam::Composition::load(config);
   const auto extractor = modslam::builtinComponents().create<modslam::FComponent<modslam::ImageFeatureInput>>(
-      composition.slot("tracking", "extractor"));
+      composition.slot("features", "extractor"));
   // The kind the extractor names, else (an extractor that names none) the kind of its first feature set;
   // every image's descriptors must be of it.
   std::optional<modslam::DescriptorKind> kind = extractor->producedDescriptors();
@@ -87,7 +88,7 @@ int train(const std::vector<std::string>& image_arguments, const std::string& ou
     if (!kind) kind = features.descriptor_kind;
     if (!kind->binary())
       throw std::runtime_error((config.empty() ? std::string("the default extractor") : config) +
-                               ": tracking.extractor produces " + modslam::describe(*kind) +
+                               ": features.extractor produces " + modslam::describe(*kind) +
                                "; a vocabulary is trained on binary descriptors");
     if (features.descriptor_kind != *kind)
       throw std::runtime_error(image.string() + ": the extractor produced " +
@@ -138,7 +139,7 @@ int main(int argc, char** argv) {
   train_command->add_option("--k", options.k, "Branching factor")->check(CLI::Range(2, 64));
   train_command->add_option("--levels", options.levels, "Depth of the tree")->check(CLI::Range(1, 10));
   train_command->add_option("--config", config,
-                            "Composition whose tracking.extractor (component and parameters) extracts the "
+                            "Composition whose features.extractor (component and parameters) extracts the "
                             "training descriptors (default: orb_extractor with its default parameters)");
   train_command->add_option("--seed", options.seed, "Seed of the k-means++ draws");
 

@@ -19,8 +19,16 @@ std::string checkImage(const cv::Mat& image, const PinholeCamera& camera, const 
 
 }  // namespace
 
+void refuseGroupCopiesOfSharedSlots(const Composition& c, const std::string& section) {
+  for (const char* slot : {"extractor", "rgbd_depth", "stereo_depth", "matcher", "pose"})
+    if (c.hasSlot(section, slot))
+      throw ConfigError(c.origin() + ": " + section + "." + slot + ": moved to " + kFeaturesSection + "." +
+                        slot + ", the block both compositions read (bringup/compositions/features.yaml)");
+}
+
 FeatureSlots FeatureSlots::fromComposition(Composition& c, const ComponentRegistry& r,
-                                           const CameraCalibration& calibration, const std::string& section) {
+                                           const CameraCalibration& calibration) {
+  const std::string section = kFeaturesSection;
   FeatureSlots s;
   s.extractor = r.create<FComponent<ImageFeatureInput>>(c.slot(section, "extractor"));
   if (std::holds_alternative<StereoCalibration>(calibration)) {

@@ -18,16 +18,26 @@
 
 namespace modslam {
 
+// The composition section both compositions' frame-rate groups read their shared slots from: the F slots
+// below, and the C2 `matcher` and X `pose` that TrackingSlots and OdometrySlots hold. One block
+// (bringup/compositions/features.yaml) so that an override of it changes either composition alike.
+inline constexpr const char* kFeaturesSection = "features";
+
+// Throws ConfigError when the group's own `section` (tracking, odometry) has a slot of the shared section, as
+// configs wrote them before it was shared: Composition::finish() would only report it as unused, without
+// saying where it belongs.
+void refuseGroupCopiesOfSharedSlots(const Composition& composition, const std::string& section);
+
 struct FeatureSlots {
   std::shared_ptr<FComponent<ImageFeatureInput>> extractor;
   std::shared_ptr<FComponent<ImageFeatureInput>> right_extractor;  // stereo only: its own instance
   std::shared_ptr<FComponent<RgbdDepthInput>> rgbd_depth;
   std::shared_ptr<FComponent<StereoDepthInput>> stereo_depth;
 
-  // `section`.extractor, and rgbd_depth or stereo_depth as the calibration needs (the other, when present,
-  // is read too: one composition serves both kinds of camera).
+  // features.extractor, and features.rgbd_depth or features.stereo_depth as the calibration needs (the
+  // other, when present, is read too: one composition serves both kinds of camera).
   static FeatureSlots fromComposition(Composition& composition, const ComponentRegistry& registry,
-                                      const CameraCalibration& calibration, const std::string& section);
+                                      const CameraCalibration& calibration);
 };
 
 class FrameFeatures {

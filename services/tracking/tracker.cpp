@@ -32,29 +32,33 @@ bool inFrustum(const Landmark& lm, const SE3& T_camera_world, const Eigen::Vecto
 
 TrackingSlots TrackingSlots::fromComposition(Composition& c, const ComponentRegistry& r,
                                              const CameraCalibration& calibration) {
+  refuseGroupCopiesOfSharedSlots(c, "tracking");
   TrackingSlots s;
-  s.features = FeatureSlots::fromComposition(c, r, calibration, "tracking");
+  s.features = FeatureSlots::fromComposition(c, r, calibration);
   s.motion = r.create<XComponent<MotionPredictionInput>>(c.slot("tracking", "motion"));
-  s.matcher = r.create<CComponent<ProjectionMatchInput, C2FeatureLandmark>>(c.slot("tracking", "matcher"));
-  s.pose = r.create<XComponent<PoseOptimizationInput>>(c.slot("tracking", "pose"));
+  s.matcher =
+      r.create<CComponent<ProjectionMatchInput, C2FeatureLandmark>>(c.slot(kFeaturesSection, "matcher"));
+  s.pose = r.create<XComponent<PoseOptimizationInput>>(c.slot(kFeaturesSection, "pose"));
   s.relocalizer = r.create<XComponent<RelocalizationInput>>(c.slot("tracking", "relocalizer"));
   s.landmarks = r.create<XComponent<DepthLandmarkInput, LandmarkEstimates>>(c.slot("tracking", "landmarks"));
   s.keyframes = r.create<DMComponent<KeyframeDecisionInput>>(c.slot("tracking", "keyframes"));
 
   // The descriptor contract, before any frame: every slot is asked, those that compare no descriptors
   // accept any kind.
-  const auto consumer = [&](const char* slot, const Component* instance) {
-    return DescriptorConsumer{"tracking." + std::string(slot),
-                              instance ? c.slot("tracking", slot).component : std::string(), instance};
+  const auto consumer = [&](const std::string& section, const char* slot, const Component* instance) {
+    return DescriptorConsumer{section + "." + slot,
+                              instance ? c.slot(section, slot).component : std::string(), instance};
   };
+  const SlotConfig extractor = c.slot(kFeaturesSection, "extractor");
   checkDescriptorContract(
-      producedDescriptors("tracking.extractor", c.slot("tracking", "extractor").component,
-                          *s.features.extractor),
-      {consumer("stereo_depth", s.features.stereo_depth.get()),
-       consumer("rgbd_depth", s.features.rgbd_depth.get()), consumer("motion", s.motion.get()),
-       consumer("matcher", s.matcher.get()), consumer("pose", s.pose.get()),
-       consumer("relocalizer", s.relocalizer.get()), consumer("landmarks", s.landmarks.get()),
-       consumer("keyframes", s.keyframes.get())});
+      producedDescriptors(extractor.path, extractor.component, *s.features.extractor),
+      {consumer(kFeaturesSection, "stereo_depth", s.features.stereo_depth.get()),
+       consumer(kFeaturesSection, "rgbd_depth", s.features.rgbd_depth.get()),
+       consumer("tracking", "motion", s.motion.get()), consumer(kFeaturesSection, "matcher", s.matcher.get()),
+       consumer(kFeaturesSection, "pose", s.pose.get()),
+       consumer("tracking", "relocalizer", s.relocalizer.get()),
+       consumer("tracking", "landmarks", s.landmarks.get()),
+       consumer("tracking", "keyframes", s.keyframes.get())});
   return s;
 }
 

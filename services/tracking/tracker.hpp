@@ -35,12 +35,13 @@ namespace modslam {
 
 using MapStore = DSComponent<MapChange, Versioned<KeyframeMap>>;
 
-// The slots of the tracking group, filled from the composition's `tracking` section.
+// The slots of the tracking group, filled from the composition's `tracking` section and, for those it shares
+// with the RTAB-Map-style odometry (F, matcher, pose), from its `features` section.
 struct TrackingSlots {
-  FeatureSlots features;  // tracking.extractor, rgbd_depth / stereo_depth
+  FeatureSlots features;  // features.extractor, rgbd_depth / stereo_depth
   std::shared_ptr<XComponent<MotionPredictionInput>> motion;
-  std::shared_ptr<CComponent<ProjectionMatchInput, C2FeatureLandmark>> matcher;
-  std::shared_ptr<XComponent<PoseOptimizationInput>> pose;
+  std::shared_ptr<CComponent<ProjectionMatchInput, C2FeatureLandmark>> matcher;  // features.matcher
+  std::shared_ptr<XComponent<PoseOptimizationInput>> pose;                       // features.pose
   std::shared_ptr<XComponent<RelocalizationInput>> relocalizer;
   std::shared_ptr<XComponent<DepthLandmarkInput, LandmarkEstimates>> landmarks;
   std::shared_ptr<DMComponent<KeyframeDecisionInput>> keyframes;

@@ -283,5 +283,64 @@ TEST(Composition, ExtendsErrorsNameTheFileThatSaysExtends) {
   }
 }
 
+// The shipped compositions: both read the frame's features from the one `features` block of
+// bringup/compositions/features.yaml, and a camera config's override of it reaches either.
+const std::filesystem::path kBringup = std::filesystem::path(MODSLAM_SOURCE_DIR) / "bringup";
+const char* const kSharedSlots[] = {"extractor", "rgbd_depth", "stereo_depth", "matcher", "pose"};
+
+TEST(SharedFeatures, BothCompositionsResolveTheirFeatureSlotsFromTheOneBlock) {
+  auto shared = Composition::load(kBringup / "compositions/features.yaml");
+  auto orbslam2 = Composition::load(kBringup / "compositions/orbslam2.yaml");
+  auto rtabmap = Composition::load(kBringup / "compositions/rtabmap.yaml");
+  EXPECT_EQ(orbslam2.name(), "orbslam2");
+  EXPECT_EQ(rtabmap.name(), "rtabmap");
+  for (const char* slot : kSharedSlots) {
+    const SlotConfig block = shared.slot("features", slot);
+    EXPECT_EQ(orbslam2.slot("features", slot).component, block.component) << slot;
+    EXPECT_EQ(rtabmap.slot("features", slot).component, block.component) << slot;
+    const YAML::Node params = shared.raw("features")[slot]["params"];
+    EXPECT_EQ(YAML::Dump(orbslam2.raw("features")[slot]["params"]), YAML::Dump(params)) << slot;
+    EXPECT_EQ(YAML::Dump(rtabmap.raw("features")[slot]["params"]), YAML::Dump(params)) << slot;
+  }
+  EXPECT_EQ(shared.slot("features", "extractor").component, "orb_extractor");
+  EXPECT_EQ(YAML::Dump(orbslam2.raw("features")), YAML::Dump(rtabmap.raw("features")));
+
+  // Defined once: neither composition file has a copy of its own, in the shared section or its group's.
+  for (const auto& [file, group] :
+       {std::pair{"orbslam2.yaml", "tracking"}, std::pair{"rtabmap.yaml", "odometry"}}) {
+    const YAML::Node text = YAML::LoadFile((kBringup / "compositions" / file).string());
+    EXPECT_FALSE(text["features"]) << file;
+    ASSERT_TRUE(text[group]) << file;
+    for (const char* slot : kSharedSlots)
+      EXPECT_FALSE(text[group][slot]) << file << ": " << group << "." << slot;
+  }
+}
+
+TEST(SharedFeatures, ACameraConfigsOverrideReachesBothCompositions) {
+  auto orbslam2 = Composition::load(kBringup / "config/7scenes_brisk.yaml");
+  auto rtabmap = Composition::load(kBringup / "config/7scenes_rtabmap_brisk.yaml");
+  auto brisk = Composition::load(kBringup / "compositions/features_brisk.yaml");
+  auto defaults = Composition::load(kBringup / "compositions/features.yaml");
+  EXPECT_EQ(orbslam2.name(), "orbslam2");
+  EXPECT_EQ(rtabmap.name(), "rtabmap");
+  for (Composition* c : {&orbslam2, &rtabmap}) {
+    EXPECT_EQ(c->slot("features", "extractor").component, "brisk_extractor") << c->origin();
+    EXPECT_EQ(YAML::Dump(c->raw("features")["extractor"]), YAML::Dump(brisk.raw("features")["extractor"]))
+        << c->origin();
+    // The override swaps the extractor only.
+    for (const char* slot : {"rgbd_depth", "stereo_depth", "matcher", "pose"})
+      EXPECT_EQ(YAML::Dump(c->raw("features")[slot]), YAML::Dump(defaults.raw("features")[slot]))
+          << c->origin() << slot;
+  }
+
+  // A parameter override (EuRoC's 1200 features) reaches both compositions alike too.
+  auto euroc = Composition::load(kBringup / "config/euroc.yaml");
+  auto euroc_rtabmap = Composition::load(kBringup / "config/euroc_rtabmap.yaml");
+  EXPECT_EQ(euroc.raw("features")["extractor"]["params"]["features"].as<int>(), 1200);
+  EXPECT_EQ(YAML::Dump(euroc.raw("features")), YAML::Dump(euroc_rtabmap.raw("features")));
+  EXPECT_EQ(euroc.raw("features")["extractor"]["params"]["levels"].as<int>(),
+            8);  // the rest: features.yaml's
+}
+
 }  // namespace
 }  // namespace modslam

@@ -211,7 +211,7 @@ class SlowTracking : public ::testing::Test {
   void SetUp() override {
     std::ofstream(dir_.path() / "slow.yaml")
         << "extends: " << (kSource / "bringup/config/synthetic_rgbd.yaml").string() << "\n"
-        << "tracking:\n  pose: {component: slow_pose_optimizer, params: {sleep_ms: 100}}\n";
+        << "features:\n  pose: {component: slow_pose_optimizer, params: {sleep_ms: 100}}\n";
   }
   DatasetRunResult runSlow(Pacing pacing) {
     DatasetRunOptions options;

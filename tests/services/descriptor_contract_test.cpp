@@ -52,17 +52,18 @@ ComponentRegistry registryWithRefusingComponents() {
   return registry;
 }
 
-std::string trackingSection(const std::string& extractor, const std::string& matcher) {
-  return "tracking:\n"
+std::string trackingYaml(const std::string& extractor, const std::string& matcher) {
+  return "features:\n"
          "  extractor: {component: " +
          extractor +
          "}\n"
          "  rgbd_depth: {component: rgbd_depth_association}\n"
-         "  motion: {component: constant_velocity}\n"
          "  matcher: {component: " +
          matcher +
          "}\n"
          "  pose: {component: ceres_pose_optimizer}\n"
+         "tracking:\n"
+         "  motion: {component: constant_velocity}\n"
          "  relocalizer: {component: pnp_relocalizer}\n"
          "  landmarks: {component: depth_landmark_creator}\n"
          "  keyframes: {component: orbslam_keyframe_policy}\n";
@@ -84,12 +85,12 @@ std::string refusal(Assemble assemble) {
 
 TEST(DescriptorContract, TheTrackingGroupRefusesAMatcherThatCannotTakeTheExtractorsDescriptors) {
   const ComponentRegistry registry = registryWithRefusingComponents();
-  Composition accepted = Composition::parse(trackingSection("orb_extractor", "projection_matcher"));
+  Composition accepted = Composition::parse(trackingYaml("orb_extractor", "projection_matcher"));
   EXPECT_NO_THROW(TrackingSlots::fromComposition(accepted, registry, kRgbd));
 
-  Composition refused = Composition::parse(trackingSection("orb_extractor", "binary512_matcher"));
+  Composition refused = Composition::parse(trackingYaml("orb_extractor", "binary512_matcher"));
   const std::string message = refusal([&] { TrackingSlots::fromComposition(refused, registry, kRgbd); });
-  EXPECT_NE(message.find("tracking.matcher (binary512_matcher) cannot take orb256 (256-bit binary, Hamming) "
+  EXPECT_NE(message.find("features.matcher (binary512_matcher) cannot take orb256 (256-bit binary, Hamming) "
                          "descriptors: takes binary512 descriptors only"),
             std::string::npos)
       << message;
@@ -97,9 +98,9 @@ TEST(DescriptorContract, TheTrackingGroupRefusesAMatcherThatCannotTakeTheExtract
 
 TEST(DescriptorContract, AnExtractorThatNamesNoDescriptorsIsRefused) {
   const ComponentRegistry registry = registryWithRefusingComponents();
-  Composition composition = Composition::parse(trackingSection("silent_extractor", "projection_matcher"));
+  Composition composition = Composition::parse(trackingYaml("silent_extractor", "projection_matcher"));
   const std::string message = refusal([&] { TrackingSlots::fromComposition(composition, registry, kRgbd); });
-  EXPECT_NE(message.find("tracking.extractor (silent_extractor) does not name the descriptors"),
+  EXPECT_NE(message.find("features.extractor (silent_extractor) does not name the descriptors"),
             std::string::npos)
       << message;
 }

@@ -66,7 +66,7 @@ std::filesystem::path composition(const std::string& name, const std::string& ex
 }
 
 const char* kDrift =
-    "tracking:\n"
+    "features:\n"
     "  pose: {component: drifting_pose_optimizer, params: {rounds: 4, iterations_per_round: 10, "
     "yaw_deg_per_frame: 0.15}}\n";
 
