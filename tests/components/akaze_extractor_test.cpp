@@ -58,20 +58,20 @@ TEST(AkazeExtractor, OctavesFollowTheImageScale) {
 }
 
 TEST(AkazeExtractor, IsInTheCatalogueAndChecksItsParameters) {
-  SlotConfig slot{"tracking.extractor", "akaze_extractor",
+  SlotConfig slot{"features.extractor", "akaze_extractor",
                   Parameters(YAML::Load("{features: 500, threshold: 0.002, octaves: 3, sublevels: 4}"),
-                             "tracking.extractor")};
+                             "features.extractor")};
   const auto extractor = builtinComponents().create<FComponent<ImageFeatureInput>>(slot);
   ASSERT_NE(extractor, nullptr);
   EXPECT_EQ(extractor->producedDescriptors(), kAkazeDescriptorKind);
   EXPECT_LE(extractor->extract(ImageFeatureInput{image(), nullptr}).size(), 500u);
 
-  Parameters bad(YAML::Load("{threshold: 0}"), "tracking.extractor");
+  Parameters bad(YAML::Load("{threshold: 0}"), "features.extractor");
   try {
     AkazeExtractor rejected(bad);
     FAIL() << "threshold 0 was accepted";
   } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("tracking.extractor.threshold"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("features.extractor.threshold"), std::string::npos) << e.what();
   }
   AkazeExtractorOptions options;
   options.octaves = 0;

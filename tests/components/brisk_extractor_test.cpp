@@ -58,19 +58,19 @@ TEST(BriskExtractor, OctavesFollowTheImageScale) {
 }
 
 TEST(BriskExtractor, IsInTheCatalogueAndChecksItsParameters) {
-  SlotConfig slot{"tracking.extractor", "brisk_extractor",
-                  Parameters(YAML::Load("{features: 500, threshold: 25, octaves: 2}"), "tracking.extractor")};
+  SlotConfig slot{"features.extractor", "brisk_extractor",
+                  Parameters(YAML::Load("{features: 500, threshold: 25, octaves: 2}"), "features.extractor")};
   const auto extractor = builtinComponents().create<FComponent<ImageFeatureInput>>(slot);
   ASSERT_NE(extractor, nullptr);
   EXPECT_EQ(extractor->producedDescriptors(), kBriskDescriptorKind);
   EXPECT_LE(extractor->extract(ImageFeatureInput{image(), nullptr}).size(), 500u);
 
-  Parameters bad(YAML::Load("{threshold: 0}"), "tracking.extractor");
+  Parameters bad(YAML::Load("{threshold: 0}"), "features.extractor");
   try {
     BriskExtractor rejected(bad);
     FAIL() << "threshold 0 was accepted";
   } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("tracking.extractor.threshold"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("features.extractor.threshold"), std::string::npos) << e.what();
   }
   BriskExtractorOptions options;
   options.octaves = -1;

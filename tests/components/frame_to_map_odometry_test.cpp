@@ -48,13 +48,13 @@ SlotConfig slot(const std::string& name, const std::string& component, const std
 struct Odometry {
   explicit Odometry(const std::string& extractor_name, const std::string& parameters = "{}")
       : extractor(builtinComponents().create<FComponent<ImageFeatureInput>>(
-            slot("odometry.extractor", extractor_name, "{}"))),
+            slot("features.extractor", extractor_name, "{}"))),
         depth(builtinComponents().create<FComponent<RgbdDepthInput>>(
-            slot("odometry.rgbd_depth", "rgbd_depth_association", "{}"))),
+            slot("features.rgbd_depth", "rgbd_depth_association", "{}"))),
         matcher(builtinComponents().create<CComponent<ProjectionMatchInput, C2FeatureLandmark>>(
-            slot("odometry.matcher", "projection_matcher", "{}"))),
+            slot("features.matcher", "projection_matcher", "{}"))),
         pose(builtinComponents().create<XComponent<PoseOptimizationInput>>(
-            slot("odometry.pose", "ceres_pose_optimizer", "{}"))),
+            slot("features.pose", "ceres_pose_optimizer", "{}"))),
         odometry(builtinComponents().create<OdometryComponent>(
             slot("odometry.odometry", "frame_to_map_odometry", parameters))),
         frame_to_map(dynamic_cast<FrameToMapOdometry*>(odometry.get())) {}

@@ -421,7 +421,7 @@ TEST(OrbExtractor, ExtractsFromARealFrameWhenAvailable) {
 
 TEST(OrbExtractorParameters, ReadsValuesAndRejectsInvalidOnesNamingTheKey) {
   Parameters good(YAML::Load("{features: 500, levels: 4, scale_factor: 1.3, fast_threshold: 25}"),
-                  "tracking.extractor");
+                  "features.extractor");
   OrbExtractor extractor(good);
   good.finish();
   EXPECT_EQ(extractor.options().features, 500);
@@ -431,7 +431,7 @@ TEST(OrbExtractorParameters, ReadsValuesAndRejectsInvalidOnesNamingTheKey) {
   EXPECT_EQ(extractor.options().min_fast_threshold, 7);
 
   auto messageFor = [](const std::string& yaml) -> std::string {
-    Parameters p(YAML::Load(yaml), "tracking.extractor");
+    Parameters p(YAML::Load(yaml), "features.extractor");
     try {
       OrbExtractor rejected(p);
     } catch (const ConfigError& e) {
@@ -439,14 +439,14 @@ TEST(OrbExtractorParameters, ReadsValuesAndRejectsInvalidOnesNamingTheKey) {
     }
     return "accepted";
   };
-  EXPECT_NE(messageFor("{features: 0}").find("tracking.extractor.features"), std::string::npos);
-  EXPECT_NE(messageFor("{scale_factor: 1.0}").find("tracking.extractor.scale_factor"), std::string::npos);
+  EXPECT_NE(messageFor("{features: 0}").find("features.extractor.features"), std::string::npos);
+  EXPECT_NE(messageFor("{scale_factor: 1.0}").find("features.extractor.scale_factor"), std::string::npos);
   EXPECT_NE(messageFor("{fast_threshold: 10, min_fast_threshold: 12}")
-                .find("tracking.extractor.min_fast_threshold"),
+                .find("features.extractor.min_fast_threshold"),
             std::string::npos);
-  EXPECT_NE(messageFor("{patch_size: 30}").find("tracking.extractor.patch_size"), std::string::npos);
-  EXPECT_NE(messageFor("{edge_threshold: 10}").find("tracking.extractor.edge_threshold"), std::string::npos);
-  EXPECT_NE(messageFor("{levels: many}").find("tracking.extractor.levels"), std::string::npos);
+  EXPECT_NE(messageFor("{patch_size: 30}").find("features.extractor.patch_size"), std::string::npos);
+  EXPECT_NE(messageFor("{edge_threshold: 10}").find("features.extractor.edge_threshold"), std::string::npos);
+  EXPECT_NE(messageFor("{levels: many}").find("features.extractor.levels"), std::string::npos);
 
   OrbExtractorOptions bad;
   bad.levels = 0;
@@ -459,15 +459,15 @@ TEST(OrbExtractorParameters, RegistersAsOrbExtractor) {
   const auto names = registry.names<FComponent<ImageFeatureInput>>();
   ASSERT_EQ(names, std::vector<std::string>{"orb_extractor"});
 
-  SlotConfig slot{"tracking.extractor", "orb_extractor",
-                  Parameters(YAML::Load("{features: 300}"), "tracking.extractor")};
+  SlotConfig slot{"features.extractor", "orb_extractor",
+                  Parameters(YAML::Load("{features: 300}"), "features.extractor")};
   const auto component = registry.create<FComponent<ImageFeatureInput>>(slot);
   const FeatureSet f = component->extract(ImageFeatureInput{texturedImage({640, 480}, 19), nullptr});
   EXPECT_GE(f.size(), 270u);
   EXPECT_LE(f.size(), 300u);
 
-  SlotConfig misspelt{"tracking.extractor", "orb_extractor",
-                      Parameters(YAML::Load("{featurs: 300}"), "tracking.extractor")};
+  SlotConfig misspelt{"features.extractor", "orb_extractor",
+                      Parameters(YAML::Load("{featurs: 300}"), "features.extractor")};
   EXPECT_THROW(registry.create<FComponent<ImageFeatureInput>>(misspelt), ConfigError);
 }
 

@@ -534,13 +534,13 @@ TEST(ProjectionMatcher, StereoCheckRejectsFeaturesWithTheWrongRightCoordinate) {
 TEST(ProjectionMatcher, ParametersAreReadAndBadValuesRejectedNamingTheKey) {
   for (const char* yaml : {"{max_descriptor_distance: 0}", "{max_descriptor_distance: 100}", "{ratio: 0}",
                            "{ratio: 1.5}", "{min_viewing_cos: 1.5}", "{min_viewing_cos: -2}"}) {
-    Parameters parameters(YAML::Load(yaml), "tracking.matcher");
+    Parameters parameters(YAML::Load(yaml), "features.matcher");
     const std::string key = YAML::Load(yaml).begin()->first.as<std::string>();
     try {
       ProjectionMatcher matcher(parameters);
       ADD_FAILURE() << yaml << " was accepted";
     } catch (const ConfigError& e) {
-      EXPECT_NE(std::string(e.what()).find("tracking.matcher." + key), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("features.matcher." + key), std::string::npos) << e.what();
     }
   }
 
@@ -549,7 +549,7 @@ TEST(ProjectionMatcher, ParametersAreReadAndBadValuesRejectedNamingTheKey) {
   Scene scene(9);
   scene.finish();
   Parameters strict(YAML::Load("{max_descriptor_distance: 0.0078125, check_orientation: false}"),
-                    "tracking.matcher");
+                    "features.matcher");
   ProjectionMatcher matcher(strict);
   strict.finish();
   const Tally t = tally(scene, matcher.match(scene.input(scene.T_world_camera)));
