@@ -42,20 +42,28 @@ std::size_t countRows(const std::filesystem::path& file, const char* table) {
   return rows;
 }
 
+// The composition over the whole dataset, sequentially, with its long-term memory in `database` (removed
+// first); every frame must get a pose.
+DatasetRunResult runSequentially(const Dataset& dataset, Composition& composition,
+                                 const std::filesystem::path& database) {
+  DatasetRunOptions options;
+  options.sequential = true;
+  std::filesystem::remove(database);
+  options.long_term_memory_file = database.string();
+  DatasetRunResult run =
+      runOnDataset(dataset, composition, builtinComponents(), dataset.calibration(), options);
+  EXPECT_EQ(run.results.size(), dataset.size());
+  for (const TrackingResult& r : run.results)
+    EXPECT_TRUE(r.pose_valid) << "frame " << r.sequence << ": " << r.reason;
+  return run;
+}
+
 TEST(RtabmapComposition, SyntheticLoopEveryFramePosedLoopClosedWithinOneCentimetre) {
   const auto dataset = openDataset(testing::cachedSyntheticSequence("loop", 600, false));
   Composition composition = rtabmapComposition();
-  DatasetRunOptions options;
-  options.sequential = true;
   const auto database = std::filesystem::path(::testing::TempDir()) / "rtabmap_loop_ltm.db";
-  std::filesystem::remove(database);
-  options.long_term_memory_file = database.string();
-  const DatasetRunResult run =
-      runOnDataset(*dataset, composition, builtinComponents(), dataset->calibration(), options);
-
+  const DatasetRunResult run = runSequentially(*dataset, composition, database);
   ASSERT_EQ(run.results.size(), dataset->size());
-  for (const TrackingResult& r : run.results)
-    EXPECT_TRUE(r.pose_valid) << "frame " << r.sequence << ": " << r.reason;
   std::size_t loops = 0, merged = 0;
   for (const MemoryIterationReport& m : run.memory) {
     loops += m.loop_closed;
@@ -90,17 +98,9 @@ TEST(RtabmapComposition, LoopsCloseWithLocationsRetrievedFromLongTermMemory) {
   std::ofstream(config) << "extends: " << kRtabmapConfig.string() << "\n"
                         << "memory: {memory_manager: {params: {max_working_memory: 24}}}\n";
   Composition composition = rtabmapComposition(config);
-  DatasetRunOptions options;
-  options.sequential = true;
   const auto database = std::filesystem::path(::testing::TempDir()) / "rtabmap_retrieval_ltm.db";
-  std::filesystem::remove(database);
-  options.long_term_memory_file = database.string();
-  const DatasetRunResult run =
-      runOnDataset(*dataset, composition, builtinComponents(), dataset->calibration(), options);
-
+  const DatasetRunResult run = runSequentially(*dataset, composition, database);
   ASSERT_EQ(run.results.size(), dataset->size());
-  for (const TrackingResult& r : run.results)
-    EXPECT_TRUE(r.pose_valid) << "frame " << r.sequence << ": " << r.reason;
   std::size_t merged = 0, transferred = 0, retrieved = 0, loops = 0, loops_retrieved = 0, largest = 0;
   for (const MemoryIterationReport& m : run.memory) {
     merged += m.merged;
