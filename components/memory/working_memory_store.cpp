@@ -135,6 +135,7 @@ void WorkingMemoryStore::apply(const WorkingMemoryChange& change) {
   RetiredEditor retired(previous_map.retired);
   // Locations whose keyframe (pose, points) must be rewritten, with their location as now.
   std::set<SampleId> rewrite;
+  std::set<SampleId> inserted;  // written whole: new, or retrieved (their points were erased at transfer)
   const auto edit = [&](SampleId id) -> MemoryLocation* {
     const auto it = memory.locations.find(id);
     if (it == memory.locations.end()) return nullptr;
@@ -150,8 +151,8 @@ void WorkingMemoryStore::apply(const WorkingMemoryChange& change) {
       log::get("memory")->warn("location {} has {} points; working memory keeps {}",
                                location->sample.id.value, location->points_camera.size(), kPointsPerLocation);
     memory.locations[location->sample.id] = location;
-    retired.erase(location->sample.id);          // a retrieved location is in working memory again
-    points_written_.erase(location->sample.id);  // its points are written anew
+    retired.erase(location->sample.id);  // a retrieved location is in working memory again
+    inserted.insert(location->sample.id);
     rewrite.insert(location->sample.id);
   }
   for (const SampleId id : change.weight_increments)
@@ -184,15 +185,14 @@ void WorkingMemoryStore::apply(const WorkingMemoryChange& change) {
     const auto older = std::make_reverse_iterator(it);
     const SampleId parent = older == memory.locations.rend() ? SampleId() : older->first;
     const auto previous = keyframes.get(id);
-    const auto written = points_written_.find(id);
-    if (previous && written != points_written_.end() &&
-        largestPointMotion(written->second.pose, location.sample.T_world_camera,
-                           written->second.farthest_point) <= options_.point_tolerance_m) {
+    // The previous keyframe's pose is the one its points were written at (updateKeyframe keeps it).
+    if (previous && !inserted.count(id) &&
+        largestPointMotion(previous->sample.T_world_camera, location.sample.T_world_camera,
+                           farthestPoint(location)) <= options_.point_tolerance_m) {
       updateKeyframe(location, parent, *previous, keyframes);
       continue;
     }
     putKeyframe(location, parent, keyframes, points);
-    points_written_[id] = {location.sample.T_world_camera, farthestPoint(location)};
   }
 
   for (const SampleId id : change.removals) {
@@ -211,7 +211,6 @@ void WorkingMemoryStore::apply(const WorkingMemoryChange& change) {
     }
     if (const auto keyframe = keyframes.get(id)) erasePoints(*keyframe, points);
     keyframes.erase(id);
-    points_written_.erase(id);
     memory.locations.erase(it);
     std::erase_if(memory.links, [&](const MemoryLink& l) { return l.from == id || l.to == id; });
   }

@@ -23,7 +23,6 @@
 //               pose; 0 rewrites on every pose change.
 #pragma once
 
-#include <map>
 #include <memory>
 
 #include "components/memory/memory_location.hpp"
@@ -55,14 +54,7 @@ class WorkingMemoryStore : public WorkingMemoryStorage {
   static void registerWith(ComponentRegistry& registry);
 
  private:
-  // Where a location's points were written in the map view: the pose, and its farthest point's distance.
-  struct PointsWritten {
-    SE3 pose;
-    double farthest_point = 0;
-  };
-
   Options options_;
-  std::map<SampleId, PointsWritten> points_written_;  // the writer's own state, per working-memory location
   // The map views first: version 0 of working memory already holds the (empty) map of version 0, so a
   // reader never finds a working memory without its map.
   VersionedSnapshot<KeyframeMap> maps_;

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "services/benchmarking/benchmark_markdown.hpp"
+#include "tests/support/benchmark_comparison_rows.hpp"
 
 namespace modslam {
 namespace {
@@ -214,14 +215,6 @@ RunFigures rtabmapRun(int index, const Trajectory& ground_truth, double error_m,
   return r;
 }
 
-const nlohmann::json& comparisonRow(const nlohmann::json& report, const std::string& figure) {
-  for (const auto& row : report["comparison"]["rows"])
-    if (row["figure"] == figure) return row;
-  ADD_FAILURE() << "no comparison row " << figure;
-  static const nlohmann::json missing;
-  return missing;
-}
-
 class CompositionComparisonTest : public BenchmarkReportTest {
  protected:
   CompositionComparisonTest() {
@@ -249,7 +242,7 @@ TEST_F(CompositionComparisonTest, EachCompositionsFiguresAreBesideTheOthersWithT
   EXPECT_EQ(compositions[1]["runs_folder"], "runs_rtabmap");
   EXPECT_EQ(compositions[1]["runs"].size(), 3u);
 
-  const auto& ate = comparisonRow(report, "ATE RMSE, final");
+  const auto& ate = testing::comparisonRow(report, "ATE RMSE, final");
   const double a_ate = inputs.runs[2].final_accuracy->ate_m.rmse;
   const double b_ate = inputs.compared->runs[1].final_accuracy->ate_m.rmse;
   EXPECT_DOUBLE_EQ(ate["values"][0].get<double>(), a_ate);
@@ -257,7 +250,7 @@ TEST_F(CompositionComparisonTest, EachCompositionsFiguresAreBesideTheOthersWithT
   EXPECT_DOUBLE_EQ(ate["ratio_b_over_a"].get<double>(), b_ate / a_ate);
 
   // Tracking pooled over each composition's frames: p50 12.5 ms (A) and 25 ms (B).
-  const auto& tracking = comparisonRow(report, "tracking thread p50");
+  const auto& tracking = testing::comparisonRow(report, "tracking thread p50");
   EXPECT_EQ(tracking["unit"], "ms");
   EXPECT_DOUBLE_EQ(tracking["values"][0].get<double>(), 12.5);
   EXPECT_DOUBLE_EQ(tracking["values"][1].get<double>(), 25);
@@ -266,45 +259,47 @@ TEST_F(CompositionComparisonTest, EachCompositionsFiguresAreBesideTheOthersWithT
   EXPECT_TRUE(tracking["not_applicable"][1].is_null());
 
   // The pipeline's process memory (modslam_run's peak RSS): medians 110 and 210 MiB.
-  const auto& rss = comparisonRow(report, "pipeline process peak RSS");
+  const auto& rss = testing::comparisonRow(report, "pipeline process peak RSS");
   EXPECT_DOUBLE_EQ(rss["values"][0].get<double>(), 110);
   EXPECT_DOUBLE_EQ(rss["values"][1].get<double>(), 210);
   EXPECT_DOUBLE_EQ(rss["ratio_b_over_a"].get<double>(), 210.0 / 110);
   // Counts are shown side by side, not divided.
-  EXPECT_FALSE(comparisonRow(report, "matched poses, final").contains("ratio_b_over_a"));
+  EXPECT_FALSE(testing::comparisonRow(report, "matched poses, final").contains("ratio_b_over_a"));
 }
 
 TEST_F(CompositionComparisonTest, AFigureWithoutItsGroupIsNotApplicableWithTheReasonNeverZero) {
   const nlohmann::json report = benchmarkReport(inputs);
   // RTAB-Map-style memory iterations, pooled over the three runs' six: 40, 41, 42, 60, 61, 62 ms.
-  const auto& iteration = comparisonRow(report, "memory iteration p50");
+  const auto& iteration = testing::comparisonRow(report, "memory iteration p50");
   EXPECT_TRUE(iteration["values"][0].is_null());
   EXPECT_NE(iteration["not_applicable"][0].get<std::string>().find("ORB-SLAM2-style: no memory group"),
             std::string::npos);
   EXPECT_DOUBLE_EQ(iteration["values"][1].get<double>(), 51);
   EXPECT_TRUE(iteration["not_applicable"][1].is_null());
   EXPECT_TRUE(iteration["ratio_b_over_a"].is_null());
-  EXPECT_DOUBLE_EQ(comparisonRow(report, "memory iteration CPU p50")["values"][1].get<double>(), 41);
-  EXPECT_DOUBLE_EQ(comparisonRow(report, "memory iteration max")["values"][1].get<double>(), 62);
-  EXPECT_DOUBLE_EQ(comparisonRow(report, "working memory, max (locations)")["values"][1].get<double>(), 13);
-  EXPECT_DOUBLE_EQ(comparisonRow(report, "retrieved from long-term memory")["values"][1].get<double>(), 2);
+  EXPECT_DOUBLE_EQ(testing::comparisonRow(report, "memory iteration CPU p50")["values"][1].get<double>(), 41);
+  EXPECT_DOUBLE_EQ(testing::comparisonRow(report, "memory iteration max")["values"][1].get<double>(), 62);
+  EXPECT_DOUBLE_EQ(
+      testing::comparisonRow(report, "working memory, max (locations)")["values"][1].get<double>(), 13);
+  EXPECT_DOUBLE_EQ(
+      testing::comparisonRow(report, "retrieved from long-term memory")["values"][1].get<double>(), 2);
   EXPECT_DOUBLE_EQ(
       report["comparison"]["compositions"][1]["aggregate"]["memory"]["phase_ms"]["words_ms"]["p50_ms"]
           .get<double>(),
       5);
 
   // ORB-SLAM2-style local mapping per keyframe, pooled: 20 and 30 ms in each run.
-  const auto& mapping = comparisonRow(report, "local mapping per keyframe p50");
+  const auto& mapping = testing::comparisonRow(report, "local mapping per keyframe p50");
   EXPECT_DOUBLE_EQ(mapping["values"][0].get<double>(), 25);
   EXPECT_TRUE(mapping["values"][1].is_null());
   EXPECT_NE(mapping["not_applicable"][1].get<std::string>().find("RTAB-Map-style: no local-mapping"),
             std::string::npos);
 
   // A percentile of nothing (no loop was corrected) is not measured, not 0 ms.
-  EXPECT_TRUE(comparisonRow(report, "loop correction max")["values"][0].is_null());
+  EXPECT_TRUE(testing::comparisonRow(report, "loop correction max")["values"][0].is_null());
 
   // Each composition's loops where it counts them: A's loop-closing group closed none, B's memory one.
-  const auto& loops = comparisonRow(report, "loops closed");
+  const auto& loops = testing::comparisonRow(report, "loops closed");
   EXPECT_DOUBLE_EQ(loops["values"][0].get<double>(), 0);
   EXPECT_DOUBLE_EQ(loops["values"][1].get<double>(), 1);
 }

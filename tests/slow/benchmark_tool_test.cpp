@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "tests/support/benchmark_comparison_rows.hpp"
 #include "tests/support/synthetic_sequences.hpp"
 
 namespace modslam {
@@ -107,14 +108,6 @@ TEST(BenchmarkTool, AStereoDatasetIsMeasuredAndSaysItHasNoRgbdBaseline) {
   EXPECT_NE(md.find("Baselines: none for this dataset: it is stereo"), std::string::npos);
 }
 
-const nlohmann::json& comparisonRow(const nlohmann::json& report, const std::string& figure) {
-  for (const auto& row : report["comparison"]["rows"])
-    if (row["figure"] == figure) return row;
-  ADD_FAILURE() << "no comparison row " << figure;
-  static const nlohmann::json missing;
-  return missing;
-}
-
 // Issue 16: both compositions over the same frames in one invocation, side by side.
 TEST(BenchmarkTool, TwoCompositionsRunOverTheSameFramesAndAreReportedSideBySide) {
   const auto sequence = testing::cachedSyntheticSequence("loop", 600, false, 1.0, 90);
@@ -139,39 +132,39 @@ TEST(BenchmarkTool, TwoCompositionsRunOverTheSameFramesAndAreReportedSideBySide)
 
   // Both tracked every frame accurately; the ratio is B's figure over A's, from this one invocation.
   for (const char* figure : {"ATE RMSE, final", "ATE RMSE, online"}) {
-    const auto& row = comparisonRow(report, figure);
+    const auto& row = testing::comparisonRow(report, figure);
     for (int i = 0; i < 2; ++i)
       EXPECT_LT(row["values"][i].get<double>(), 0.02) << figure << " " << i;
     EXPECT_DOUBLE_EQ(row["ratio_b_over_a"].get<double>(),
                      row["values"][1].get<double>() / row["values"][0].get<double>());
   }
-  EXPECT_EQ(comparisonRow(report, "matched poses, final")["values"], nlohmann::json({90, 90}));
+  EXPECT_EQ(testing::comparisonRow(report, "matched poses, final")["values"], nlohmann::json({90, 90}));
   for (const char* figure :
        {"tracking thread p50", "tracking thread p99", "features p50", "all threads' CPU per frame"}) {
-    const auto& row = comparisonRow(report, figure);
+    const auto& row = testing::comparisonRow(report, figure);
     EXPECT_GT(row["values"][0].get<double>(), 0) << figure;
     EXPECT_GT(row["values"][1].get<double>(), 0) << figure;
     EXPECT_DOUBLE_EQ(row["ratio_b_over_a"].get<double>(),
                      row["values"][1].get<double>() / row["values"][0].get<double>());
   }
-  const auto& rss = comparisonRow(report, "pipeline process peak RSS");
+  const auto& rss = testing::comparisonRow(report, "pipeline process peak RSS");
   EXPECT_GT(rss["values"][0].get<double>(), 20);
   EXPECT_GT(rss["values"][1].get<double>(), 20);
 
   // Per iteration: ORB-SLAM2-style local mapping per keyframe, RTAB-Map-style memory iterations; each n/a
   // for the other, with the reason.
-  const auto& iteration = comparisonRow(report, "memory iteration p50");
+  const auto& iteration = testing::comparisonRow(report, "memory iteration p50");
   EXPECT_TRUE(iteration["values"][0].is_null());
   EXPECT_TRUE(iteration["not_applicable"][0].is_string());
   EXPECT_GT(iteration["values"][1].get<double>(), 0);
   // Two locations per second of a 3 s clip.
-  EXPECT_GE(comparisonRow(report, "memory iterations per run")["values"][1].get<double>(), 4);
-  EXPECT_GE(comparisonRow(report, "working memory, max (locations)")["values"][1].get<double>(), 1);
-  const auto& mapping = comparisonRow(report, "local mapping per keyframe p50");
+  EXPECT_GE(testing::comparisonRow(report, "memory iterations per run")["values"][1].get<double>(), 4);
+  EXPECT_GE(testing::comparisonRow(report, "working memory, max (locations)")["values"][1].get<double>(), 1);
+  const auto& mapping = testing::comparisonRow(report, "local mapping per keyframe p50");
   EXPECT_GT(mapping["values"][0].get<double>(), 0);
   EXPECT_TRUE(mapping["values"][1].is_null());
   EXPECT_TRUE(mapping["not_applicable"][1].is_string());
-  EXPECT_GT(comparisonRow(report, "keyframes mapped per run")["values"][0].get<double>(), 3);
+  EXPECT_GT(testing::comparisonRow(report, "keyframes mapped per run")["values"][0].get<double>(), 3);
 
   std::ifstream md_file(out / "report.md");
   const std::string md((std::istreambuf_iterator<char>(md_file)), {});
