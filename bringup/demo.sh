@@ -20,7 +20,8 @@ bringup/install-deps.sh
 bringup/build.sh release
 bin=build/release/bin
 sequence=build/demo/synthetic_${trajectory}_${frames}
-if [ ! -f "$sequence/groundtruth.txt" ]; then
+# odometry.txt came later than the rest: a sequence cached without it is rendered again.
+if [ ! -f "$sequence/groundtruth.txt" ] || [ ! -f "$sequence/odometry.txt" ]; then
   echo "== rendering the synthetic '$trajectory' sequence ($frames frames) into $sequence"
   "$bin/modslam_synth" --out "$sequence" --frames "$frames" --trajectory "$trajectory"
 fi

@@ -19,6 +19,7 @@
 #include "components/memory/similarity_rehearsal.hpp"
 #include "components/memory/sqlite_long_term_memory.hpp"
 #include "components/memory/working_memory_store.hpp"
+#include "components/odometry/external_odometry.hpp"
 #include "components/odometry/frame_to_map_odometry.hpp"
 #include "components/odometry/opencv_rgbd_odometry.hpp"
 #include "components/place_recognition/hierarchical_vocabulary.hpp"
@@ -51,6 +52,7 @@ void registerBuiltinComponents(ComponentRegistry& registry) {
   PnpRelocalizer::registerWith(registry);
   DepthLandmarkCreator::registerWith(registry);
   LandmarkTriangulator::registerWith(registry);
+  ExternalOdometry::registerWith(registry);
   FrameToMapOdometry::registerWith(registry);
   OpenCvRgbdOdometry::registerWith(registry);
   // C

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 
 #include "components/tracking/projection_matcher.hpp"
 #include "components/tracking/tracking_inputs.hpp"
@@ -12,6 +13,7 @@
 #include "core/entities/feature.hpp"
 #include "core/roles/roles.hpp"
 #include "core/sensor/measurement.hpp"
+#include "core/sensor/odometry_stream.hpp"
 
 namespace modslam {
 
@@ -27,6 +29,16 @@ struct OdometryInput {
   // The RGB-D calibration of an RGB-D frame (depth units, lens distortion, unregistered depth), which
   // dense odometry needs to read the raw images; null for stereo frames.
   const RgbdCamera* rgbd_camera = nullptr;
+  // The tracked camera (the rectified left one of a raw stereo rig) in the calibrated camera's frame;
+  // identity unless rectifying. Odometry of the calibrated camera is moved onto the tracked one with it.
+  SE3 T_calibrated_tracked;
+  // The external odometry source's measurements (modslam_run --odometry, modslamd's external odometry
+  // topic), or null when the run has none.
+  const OdometryStream* external_odometry = nullptr;
+  // The stamp of the previous location, where the odometry link this frame may end starts; none before
+  // the first location. Odometry whose uncertainty grows step by step reports the covariance of the motion
+  // since then (the link's); odometry tracked against a local map reports its pose's against that map.
+  std::optional<double> previous_location_stamp;
 };
 
 using OdometryComponent = XComponent<OdometryInput>;

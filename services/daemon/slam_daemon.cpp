@@ -18,6 +18,8 @@ constexpr auto kResultPoll = 20ms;
 constexpr std::size_t kReceiveCapacity = 4;
 // A bound on the in-flight table in case results stop coming (it holds a few entries in normal running).
 constexpr std::size_t kMaxFramesInFlight = 4096;
+// An external odometry stamp this far before the newest one is a restarted source, not a late sample.
+constexpr double kOdometryRestartGap = 1.0;
 // Reliable writers get this long at stop() for subscribers to acknowledge the last samples.
 const eprosima::fastrtps::Duration_t kFinalAcknowledgementWait{1, 0};
 
@@ -125,6 +127,7 @@ std::unique_ptr<SlamSystem> SlamDaemon::buildPipeline(const CameraCalibration& c
   // Every tracked frame's pose is published: if writing stalls, tracking waits and the input queue drops
   // old frames instead of the result queue dropping poses.
   overrides.result_policy = OverflowPolicy::kBlock;
+  overrides.external_odometry = external_odometry_;
   auto pipeline = makeSlamSystem(composition, registry_, calibration, overrides);
   composition.finish();
   return pipeline;
@@ -171,6 +174,12 @@ void SlamDaemon::start() {
       participant_->createReader<msg::RgbdFramePubSubType>(dds::topics::kRgbdFrames, rgbd_listener_.get());
   stereo_reader_ = participant_->createReader<msg::StereoFramePubSubType>(dds::topics::kStereoFrames,
                                                                           stereo_listener_.get());
+  external_odometry_listener_ = std::make_unique<dds::SampleListener<msg::Odometry>>(
+      [this](const msg::Odometry& message, const fdds::SampleInfo& info) {
+        if (info.valid_data) receiveExternalOdometry(message);
+      });
+  external_odometry_reader_ = participant_->createReader<msg::OdometryPubSubType>(
+      dds::topics::kExternalOdometry, external_odometry_listener_.get());
   logger()->info("modslamd on DDS domain {}: {}", participant_->domain(),
                  config_calibration_
                      ? "calibrated from the config"
@@ -190,7 +199,8 @@ void SlamDaemon::stop() {
   calibration_arrived_.notify_all();
   // Reception ends first: no callback starts after this, and one already running sees the receive queue
   // closed (or receiving_ == false) and returns. The readers themselves go with the participant.
-  for (fdds::DataReader* reader : {rgbd_reader_, stereo_reader_, calibration_reader_})
+  for (fdds::DataReader* reader :
+       {rgbd_reader_, stereo_reader_, calibration_reader_, external_odometry_reader_})
     if (reader) reader->set_listener(nullptr, fdds::StatusMask::none());
   intake_.close();
   input_thread_.join();            // hands every frame received so far to the pipeline
@@ -271,6 +281,32 @@ void SlamDaemon::framePublisherMatched(const fdds::SubscriptionMatchedStatus& st
     stream_.unmatched(status.last_publication_handle);
   } else if (status.current_count_change > 0) {
     logger()->info("frame publisher {} joined", publisherName(status.last_publication_handle));
+  }
+}
+
+void SlamDaemon::receiveExternalOdometry(const msg::Odometry& message) {
+  {
+    std::lock_guard lock(input_mutex_);
+    if (!receiving_) return;
+  }
+  dds::Decoded<OdometryMeasurement> decoded = dds::decodeOdometryMeasurement(message);
+  if (const auto* rejection = std::get_if<dds::MessageRejection>(&decoded)) {
+    health_.countRejection(rejection->reason, "external odometry: " + rejection->detail);
+    return;
+  }
+  const OdometryMeasurement& measurement = std::get<OdometryMeasurement>(decoded);
+  if (!external_odometry_->add(measurement)) {
+    // A source restarted from earlier stamps begins a new stream, as a frame publisher does.
+    if (external_odometry_->restartIfBefore(measurement.stamp, kOdometryRestartGap) &&
+        external_odometry_->add(measurement)) {
+      health_.countStreamRestart();
+      logger()->warn("external odometry starts again from stamp {:.6f}: its earlier measurements are dropped",
+                     measurement.stamp);
+      return;
+    }
+    health_.countRejection("odometry_out_of_order", "external odometry stamp " +
+                                                        std::to_string(measurement.stamp) +
+                                                        " is not after the previous measurement's");
   }
 }
 

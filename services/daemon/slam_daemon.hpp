@@ -36,6 +36,7 @@
 #include "services/daemon/publication_failures.hpp"
 #include "services/daemon/stream_continuity.hpp"
 #include "services/dds/dds_participant.hpp"
+#include "services/dds/sample_listener.hpp"
 #include "services/dds/sensor_messages.hpp"
 #include "services/dds/slam_messages.hpp"
 #include "services/pipeline/slam_system.hpp"
@@ -80,6 +81,7 @@ class SlamDaemon {
   template <class Message>
   void receiveFrames(fdds::DataReader* reader);
   void receiveCalibrations(fdds::DataReader* reader);
+  void receiveExternalOdometry(const msg::Odometry& message);
   void framePublisherMatched(const fdds::SubscriptionMatchedStatus& status);
 
   // Input thread: decodes and submits. One thread submits because the pipeline's lock-free input queue is
@@ -112,6 +114,11 @@ class SlamDaemon {
   fdds::DataReader* rgbd_reader_ = nullptr;
   fdds::DataReader* stereo_reader_ = nullptr;
   fdds::DataReader* calibration_reader_ = nullptr;
+  fdds::DataReader* external_odometry_reader_ = nullptr;
+  std::unique_ptr<dds::SampleListener<msg::Odometry>> external_odometry_listener_;
+  // What modslam/external_odometry brings, for a composition whose estimator is external_odometry (written
+  // by the DDS callback, read by the odometry thread).
+  const std::shared_ptr<OdometryStream> external_odometry_ = std::make_shared<OdometryStream>();
 
   // Guards what the listeners, the input thread and the publisher thread share about the input side. The
   // pipeline pointer is written (once) only by the publisher thread, under this mutex.

@@ -40,6 +40,8 @@ inline constexpr TopicSpec kRgbdFrames{"modslam/rgbd_frames", TopicKind::kSensor
 inline constexpr TopicSpec kStereoFrames{"modslam/stereo_frames", TopicKind::kSensorStream};
 inline constexpr TopicSpec kCalibration{"modslam/camera_calibration", TopicKind::kLatched};
 inline constexpr TopicSpec kOdometry{"modslam/odometry", TopicKind::kSensorStream};
+// The input beside the camera: an external odometry source's poses (the same Odometry message).
+inline constexpr TopicSpec kExternalOdometry{"modslam/external_odometry", TopicKind::kSensorStream};
 inline constexpr TopicSpec kPose{"modslam/pose", TopicKind::kEventStream};
 inline constexpr TopicSpec kKeyframes{"modslam/keyframes", TopicKind::kKeyedState};
 inline constexpr TopicSpec kMapPoints{"modslam/map_points", TopicKind::kKeyedState};

@@ -1,5 +1,6 @@
 #include "services/dds/sensor_messages.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -176,6 +177,30 @@ Decoded<CameraCalibration> decodeCalibration(const msg::CameraCalibration& m) {
   return CameraCalibration(stereo);
 }
 
+Decoded<OdometryMeasurement> decodeOdometryMeasurement(const msg::Odometry& m) {
+  if (m.stamp().nanosec() >= 1000000000u)
+    return reject("bad_odometry",
+                  "stamp nanosec " + std::to_string(m.stamp().nanosec()) + " is not below 1e9");
+  const msg::Transform& t = m.pose().pose();
+  const Eigen::Vector3d translation(t.translation().x(), t.translation().y(), t.translation().z());
+  const Eigen::Vector4d rotation(t.rotation().x(), t.rotation().y(), t.rotation().z(), t.rotation().w());
+  if (!translation.allFinite() || !rotation.allFinite() || rotation.norm() < 1e-9)
+    return reject("bad_odometry", "pose is not finite or its quaternion is zero");
+  OdometryMeasurement measurement;
+  measurement.stamp = toSeconds(m.stamp());
+  measurement.T_odom_camera.pose = fromMessage(t);
+  measurement.T_odom_camera.covariance_known = m.pose().covariance_known();
+  if (measurement.T_odom_camera.covariance_known) {
+    Matrix6d& c = measurement.T_odom_camera.covariance;
+    for (int i = 0; i < 36; ++i)
+      c(i / 6, i % 6) = m.pose().covariance()[i];
+    if (!c.allFinite() ||
+        (c - c.transpose()).cwiseAbs().maxCoeff() > 1e-9 * std::max(1.0, c.cwiseAbs().maxCoeff()))
+      return reject("bad_odometry", "covariance is not finite and symmetric");
+  }
+  return measurement;
+}
+
 msg::RgbdFrame encodeRgbdFrame(const RgbdFrame& frame, double depth_scale, const std::string& camera_id) {
   msg::RgbdFrame m;
   m.stamp(toTimeMessage(frame.stamp));
@@ -231,6 +256,17 @@ msg::CameraCalibration encodeCalibration(const CameraCalibration& calibration, c
   copyIntrinsics(stereo.rig.right, m.right());
   m.T_left_right(toMessage(stereo.rig.T_left_right));
   m.rectified(stereo.rectified);
+  return m;
+}
+
+msg::Odometry encodeOdometryMeasurement(const OdometryMeasurement& measurement, const std::string& frame_id) {
+  msg::Odometry m;
+  m.stamp(toTimeMessage(measurement.stamp));
+  m.frame_id(frame_id);
+  m.pose().pose(toMessage(measurement.T_odom_camera.pose));
+  m.pose().covariance_known(measurement.T_odom_camera.covariance_known);
+  for (int i = 0; i < 36; ++i)
+    m.pose().covariance()[i] = measurement.T_odom_camera.covariance(i / 6, i % 6);
   return m;
 }
 

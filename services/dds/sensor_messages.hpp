@@ -8,6 +8,7 @@
 
 #include "core/camera/calibration.hpp"
 #include "core/sensor/measurement.hpp"
+#include "core/sensor/odometry_stream.hpp"
 #include "modslam_idl/sensors.h"
 
 namespace modslam::dds {
@@ -32,6 +33,9 @@ struct FrameExpectation {
 Decoded<SensorFrame> decodeRgbdFrame(const msg::RgbdFrame& message, const FrameExpectation& expected);
 Decoded<SensorFrame> decodeStereoFrame(const msg::StereoFrame& message, const FrameExpectation& expected);
 Decoded<CameraCalibration> decodeCalibration(const msg::CameraCalibration& message);
+// An external odometry source's measurement (modslam/external_odometry): rejected as bad_odometry for a
+// bad stamp, a non-finite or zero-quaternion pose, or a known covariance that is not finite and symmetric.
+Decoded<OdometryMeasurement> decodeOdometryMeasurement(const msg::Odometry& message);
 
 // Encoding, for publishers (modslam_play, camera drivers, tests). Colour must be 8UC3 (BGR) or 8UC1;
 // depth 16UC1 (in `depth_scale` units per metre) or 32FC1 metres. publish_time_ns is left 0: the
@@ -39,6 +43,7 @@ Decoded<CameraCalibration> decodeCalibration(const msg::CameraCalibration& messa
 msg::RgbdFrame encodeRgbdFrame(const RgbdFrame& frame, double depth_scale, const std::string& camera_id);
 msg::StereoFrame encodeStereoFrame(const StereoFrame& frame, const std::string& camera_id);
 msg::CameraCalibration encodeCalibration(const CameraCalibration& calibration, const std::string& camera_id);
+msg::Odometry encodeOdometryMeasurement(const OdometryMeasurement& measurement, const std::string& frame_id);
 
 // The size and depth scale frames of this calibration must have.
 FrameExpectation expectationOf(const CameraCalibration& calibration);

@@ -1,5 +1,6 @@
 #include "services/odometry/odometry_group.hpp"
 
+#include "components/odometry/external_odometry.hpp"
 #include "core/composition/descriptor_contract.hpp"
 
 namespace modslam {
@@ -37,13 +38,20 @@ OdometrySettings OdometrySettings::fromParameters(Parameters& p) {
 OdometryGroup::OdometryGroup(OdometrySlots slots, OdometrySettings settings,
                              const CameraCalibration& calibration,
                              const VersionedSnapshot<SE3>& map_correction,
-                             BoundedQueue<LocationCandidate>& locations, IdAllocator<SampleId>& location_ids)
+                             BoundedQueue<LocationCandidate>& locations, IdAllocator<SampleId>& location_ids,
+                             std::shared_ptr<const OdometryStream> external_odometry)
     : slots_(std::move(slots)),
       settings_(settings),
       features_(slots_.features, calibration),
       map_correction_(map_correction),
       locations_(locations),
-      location_ids_(location_ids) {}
+      location_ids_(location_ids),
+      external_odometry_(std::move(external_odometry)) {
+  if (!external_odometry_ && dynamic_cast<const ExternalOdometry*>(slots_.estimator.get()))
+    throw ConfigError(
+        "odometry.estimator: external_odometry needs an odometry source: modslam_run --odometry FILE (or "
+        "the dataset's odometry.txt), or modslamd's external odometry topic");
+}
 
 std::shared_ptr<MemoryLocation> OdometryGroup::makeLocation(std::shared_ptr<const FeatureSet> features,
                                                             double stamp, const SE3& T_odom_camera) {
@@ -97,6 +105,9 @@ TrackingResult OdometryGroup::process(TracedFrame traced) {
   input.stamp = result.stamp;
   input.matcher = slots_.matcher.get();
   input.pose_optimiser = slots_.pose.get();
+  input.T_calibrated_tracked = features_.T_tracked_calibrated().inverse();
+  input.external_odometry = external_odometry_.get();
+  input.previous_location_stamp = last_location_stamp_;
   const SamplePoseEstimate odometry = slots_.estimator->estimate(input);
   result.trace.stamp(Stage::kMotionTracked);
   result.inliers = static_cast<int>(odometry.inliers);

@@ -47,9 +47,11 @@ struct LocationCandidate {
 
 class OdometryGroup {
  public:
+  // `external_odometry` (may be null) is the run's external odometry source; an `external_odometry`
+  // estimator without one is a ConfigError.
   OdometryGroup(OdometrySlots slots, OdometrySettings settings, const CameraCalibration& calibration,
                 const VersionedSnapshot<SE3>& map_correction, BoundedQueue<LocationCandidate>& locations,
-                IdAllocator<SampleId>& location_ids);
+                IdAllocator<SampleId>& location_ids, std::shared_ptr<const OdometryStream> external_odometry);
 
   TrackingResult process(TracedFrame frame);
 
@@ -65,6 +67,7 @@ class OdometryGroup {
   const VersionedSnapshot<SE3>& map_correction_;
   BoundedQueue<LocationCandidate>& locations_;
   IdAllocator<SampleId>& location_ids_;
+  std::shared_ptr<const OdometryStream> external_odometry_;
   // The latest location made, the frames after it are expressed relative to (odom frame).
   std::optional<std::pair<SampleId, SE3>> reference_;
   std::optional<double> last_location_stamp_;

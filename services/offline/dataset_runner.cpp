@@ -133,6 +133,7 @@ DatasetRunResult runOnDataset(const Dataset& dataset, Composition& composition,
     overrides.input_policy = OverflowPolicy::kBlock;
   overrides.result_policy = OverflowPolicy::kBlock;
   overrides.long_term_memory_file = options.long_term_memory_file;
+  overrides.external_odometry = options.external_odometry;
   const std::unique_ptr<SlamSystem> system = makeSlamSystem(composition, registry, calibration, overrides);
   SlamSystem& pipeline = *system;
   composition.finish();

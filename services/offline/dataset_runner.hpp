@@ -65,6 +65,9 @@ struct DatasetRunOptions {
   // The RTAB-Map-style composition's long-term memory database, when its composition names no file
   // (modslam_run: OUT/long_term_memory.db); empty: in memory.
   std::string long_term_memory_file;
+  // The recorded external odometry the RTAB-Map-style composition's `external_odometry` estimator reads
+  // (modslam_run: --odometry FILE or the dataset's odometry.txt), complete and closed; null: none.
+  std::shared_ptr<const OdometryStream> external_odometry;
   // Lets a test replace frame i (e.g. a black frame) before it is submitted.
   std::function<void(std::size_t index, SensorFrame& frame)> modify_frame;
 };

@@ -55,7 +55,8 @@ RtabmapPipeline::RtabmapPipeline(Composition& composition, const ComponentRegist
       MemorySlots::fromComposition(composition, registry, descriptors, overrides.long_term_memory_file),
       geometry.camera(), geometry.bf());
   odometry_ = std::make_unique<OdometryGroup>(std::move(odometry_slots), settings.odometry, calibration,
-                                              memory_->mapCorrection(), locations_, location_ids_);
+                                              memory_->mapCorrection(), locations_, location_ids_,
+                                              overrides.external_odometry);
 }
 
 RtabmapPipeline::~RtabmapPipeline() {

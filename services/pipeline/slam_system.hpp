@@ -19,6 +19,7 @@
 #include "core/composition/composition.hpp"
 #include "core/concurrency/bounded_queue.hpp"
 #include "core/concurrency/versioned_snapshot.hpp"
+#include "core/sensor/odometry_stream.hpp"
 #include "services/loop_closing/loop_closer.hpp"
 #include "services/mapping/local_mapper.hpp"
 #include "services/memory/memory_report.hpp"
@@ -39,6 +40,9 @@ struct PipelineOverrides {
   // The RTAB-Map-style composition's long-term memory file, when the composition does not name one
   // (modslam_run puts it in its output folder).
   std::string long_term_memory_file;
+  // The external odometry source the RTAB-Map-style composition's `external_odometry` estimator reads
+  // (filled by the caller: a whole file offline, a topic live). The ORB-SLAM2-style composition reads none.
+  std::shared_ptr<const OdometryStream> external_odometry;
 };
 
 enum class RejectReason : std::uint8_t {

@@ -8,12 +8,14 @@
 #include <algorithm>
 #include <fstream>
 #include <iostream>
+#include <limits>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "components/component_catalogue.hpp"
 #include "core/logging/log.hpp"
+#include "services/datasets/odometry_file.hpp"
 #include "services/evaluation/trajectory_evaluation.hpp"
 #include "services/offline/dataset_runner.hpp"
 #include "services/reporting/latency_statistics.hpp"
@@ -160,7 +162,8 @@ int main(int argc, char** argv) {
       "By default frames are paced at the dataset's recorded rate, as a live camera delivers them, but none "
       "is dropped: the reader waits when tracking falls behind, so every frame is tracked and mapping and "
       "loop closing get a live camera's time per frame on any machine.");
-  std::string config, dataset_dir, out_dir, calibration_override, long_term_memory, log_level = "info";
+  std::string config, dataset_dir, out_dir, calibration_override, long_term_memory, odometry_file,
+      log_level = "info";
   bool realtime = false, unpaced = false, sequential = false, insertion_only_mapping = false,
        no_loop_closing = false, skip_unreadable = false;
   std::size_t max_frames = 0, first_frame = 0;
@@ -173,6 +176,10 @@ int main(int argc, char** argv) {
   app.add_option("--long-term-memory", long_term_memory,
                  "RTAB-Map-style composition: its SQLite long-term memory, unless the composition names one "
                  "(default OUT/long_term_memory.db)");
+  app.add_option("--odometry", odometry_file,
+                 "RTAB-Map-style composition with the external_odometry estimator: the recorded odometry "
+                 "(stamp tx ty tz qx qy qz qw [36 covariance values] per line; default the dataset's "
+                 "odometry.txt when it has one)");
   auto* realtime_flag = app.add_flag(
       "--realtime", realtime,
       "frames at the recorded rate into the live input queue (drop_oldest), as a live camera: frames "
@@ -226,6 +233,22 @@ int main(int argc, char** argv) {
     options.long_term_memory_file = long_term_memory.empty()
                                         ? (std::filesystem::path(out_dir) / "long_term_memory.db").string()
                                         : long_term_memory;
+    if (!odometry_file.empty() && composition.name() != "rtabmap") {
+      std::cerr << "modslam_run: --odometry: the " << composition.name()
+                << " composition reads no external odometry (the rtabmap composition's external_odometry "
+                   "estimator does)\n";
+      return 2;
+    }
+    const std::filesystem::path dataset_odometry = std::filesystem::path(dataset_dir) / "odometry.txt";
+    if (odometry_file.empty() && composition.name() == "rtabmap" &&
+        std::filesystem::is_regular_file(dataset_odometry))
+      odometry_file = dataset_odometry.string();
+    if (!odometry_file.empty()) {
+      auto stream = std::make_shared<OdometryStream>(std::numeric_limits<std::size_t>::max());
+      stream->add(readOdometryFile(odometry_file));
+      stream->close();
+      options.external_odometry = std::move(stream);
+    }
     if (unpaced)
       std::printf(
           "warning: --unpaced feeds frames as fast as tracking takes them: mapping and loop closing may see "

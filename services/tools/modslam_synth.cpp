@@ -12,6 +12,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "services/datasets/odometry_file.hpp"
+#include "services/synthetic/drifting_odometry.hpp"
 #include "services/synthetic/sequence_writer.hpp"
 #include "services/synthetic/synthetic_sensor.hpp"
 #include "services/synthetic/synthetic_trajectory.hpp"
@@ -31,6 +33,7 @@ int main(int argc, char** argv) {
   int movers = 0, laps = 1;
   double dwell = 0;
   std::uint64_t mover_seed = 1;
+  OdometryDrift drift;
   app.add_option("--out", out, "Output directory (created if missing)")->required();
   app.add_option("--frames", frames, "Number of frames")->check(CLI::Range(2, 1000000));
   app.add_option("--trajectory", trajectory_name, "Camera path")
@@ -48,7 +51,14 @@ int main(int argc, char** argv) {
   app.add_option("--movers", movers, "People-sized textured boxes walking in front of the camera; 0 = static")
       ->check(CLI::Range(0, 255));
   app.add_option("--mover-seed", mover_seed, "Seed of the movers' shapes, textures and paths");
+  app.add_option("--odometry-scale-error", drift.scale_error,
+                 "odometry.txt, the simulated external odometry: distance over-reported by this fraction")
+      ->check(CLI::Range(-0.5, 0.5));
+  app.add_option("--odometry-turn", drift.turn_deg_per_metre,
+                 "odometry.txt: its drift in heading, degrees per metre travelled")
+      ->check(CLI::Range(-90.0, 90.0));
   CLI11_PARSE(app, argc, argv);
+  drift.seed = seed;
 
   try {
     const auto start = std::chrono::steady_clock::now();
@@ -67,6 +77,8 @@ int main(int argc, char** argv) {
     const std::vector<double> coverage =
         stereo ? writeStereoSequence(out, scene, trajectory, syntheticStereoCalibration(), options, walking)
                : writeRgbdSequence(out, scene, trajectory, syntheticRgbdCamera(), options, walking);
+    modslam::writeOdometryFile(simulateDriftingOdometry(trajectory, drift),
+                               std::filesystem::path(out) / "odometry.txt");
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::printf("modslam_synth: %d %s frames, trajectory %s, path length %.2f m, %.1f s -> %s\n", frames,
                 stereo ? "stereo" : "RGB-D", trajectory_name.c_str(), pathLength(trajectory), seconds,

@@ -55,6 +55,7 @@ class FrameFeatures {
   double bf() const { return bf_; }
   double baseline() const { return baseline_; }
   SE3 toCalibratedCamera(const SE3& T_world_tracked) const { return T_world_tracked * T_tracked_calibrated_; }
+  const SE3& T_tracked_calibrated() const { return T_tracked_calibrated_; }
 
  private:
   FeatureSlots slots_;

@@ -8,9 +8,11 @@
 #include "services/daemon/slam_daemon.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <condition_variable>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <mutex>
 #include <set>
 #include <unistd.h>
@@ -23,6 +25,7 @@
 #include "services/datasets/dataset.hpp"
 #include "services/dds/common_messages.hpp"
 #include "services/dds/sensor_messages.hpp"
+#include "services/synthetic/drifting_odometry.hpp"
 #include "tests/support/synthetic_sequences.hpp"
 
 namespace modslam {
@@ -419,6 +422,86 @@ TEST(SlamDaemon, TheRtabmapCompositionPublishesOdometryBesideEveryPose) {
   }
   // Best effort over shared memory on one host loses nothing in practice; allow a few for a loaded machine.
   EXPECT_GE(matched, kOdometryFrames - 3);
+  daemon->stop();
+  daemon.reset();
+}
+
+// An external odometry on modslam/external_odometry drives the RTAB-Map-style composition's
+// external_odometry estimator: every frame's odometry (and, before any loop, its pose) is the source's pose
+// at the frame's stamp, and a malformed odometry sample is counted by reason while the run goes on.
+TEST(SlamDaemon, AnExternalOdometryTopicDrivesTheExternalOdometryEstimator) {
+  constexpr std::size_t kOdometryFrames = 20;
+  const auto dataset = openDataset(testing::cachedSyntheticSequence("loop", 600, false, 1.0, int(kFrames)));
+  const auto& camera_model = std::get<RgbdCamera>(dataset->calibration());
+  // A source of its own odometry frame: the camera's motion with a drift, from identity.
+  const std::vector<OdometryMeasurement> source =
+      synthetic::simulateDriftingOdometry(dataset->groundTruth(), synthetic::OdometryDrift{});
+  DaemonOptions options;
+  options.config =
+      std::string(MODSLAM_SOURCE_DIR) + "/bringup/config/synthetic_rgbd_rtabmap_external_odometry.yaml";
+  options.participant.domain = testDomain();
+  options.status_period = 200ms;
+  auto daemon = std::make_unique<SlamDaemon>(options, builtinComponents());
+  daemon->start();
+  auto observer = std::make_unique<dds::Participant>(participantOptions("test_observer"));
+  auto odometry = std::make_unique<OdometryCollector>(*observer, dds::topics::kOdometry);
+  auto status = std::make_unique<StatusCollector>(*observer, dds::topics::kStatus);
+  auto camera = std::make_unique<Camera>();
+  fdds::DataWriter* wheels =
+      camera->participant.createWriter<msg::OdometryPubSubType>(dds::topics::kExternalOdometry);
+  ASSERT_TRUE(camera->waitForDaemon());
+  ASSERT_TRUE(odometry->waitForWriter());
+  ASSERT_TRUE(status->waitForWriter());
+  for (auto deadline = SteadyClock::now() + 5s; SteadyClock::now() < deadline;
+       std::this_thread::sleep_for(10ms)) {
+    fdds::PublicationMatchedStatus matched;
+    wheels->get_publication_matched_status(matched);
+    if (matched.current_count > 0) break;
+  }
+  msg::CameraCalibration calibration = dds::encodeCalibration(dataset->calibration(), "synthetic");
+  ASSERT_TRUE(camera->calibration->write(&calibration));
+  msg::Odometry garbage = dds::encodeOdometryMeasurement(source[0], "wheels");
+  garbage.pose().pose().translation().x(std::numeric_limits<double>::quiet_NaN());
+  ASSERT_TRUE(wheels->write(&garbage));
+  // The source runs ahead of the camera by a frame, as a 100 Hz wheel odometry would.
+  std::size_t sent = 0;
+  const auto sendOdometryUpTo = [&](std::size_t frame) {
+    for (; sent <= std::min(frame + 1, source.size() - 1); ++sent) {
+      msg::Odometry message = dds::encodeOdometryMeasurement(source[sent], "wheels");
+      ASSERT_TRUE(wheels->write(&message));
+    }
+  };
+  for (std::size_t i = 0; i < kOdometryFrames; ++i) {
+    sendOdometryUpTo(i);
+    const msg::RgbdFrame frame =
+        dds::encodeRgbdFrame(std::get<RgbdFrame>(dataset->load(i)), camera_model.depth_scale, "synthetic");
+    bool posed = false;
+    for (int attempt = 0; attempt < 20 && !posed; ++attempt) {
+      camera->publish(frame);
+      posed = odometry->waitFor(
+          [&](const auto& all) {
+            return std::any_of(all.begin(), all.end(), [&](const msg::Odometry& o) {
+              return std::abs(dds::toSeconds(o.stamp()) - source[i].stamp) < 1e-6;
+            });
+          },
+          500ms);
+    }
+    ASSERT_TRUE(posed) << "no odometry for frame " << i;
+  }
+  for (const msg::Odometry& o : odometry->samples()) {
+    const double stamp = dds::toSeconds(o.stamp());
+    const auto k = static_cast<std::size_t>(std::lround(stamp * 30.0));
+    ASSERT_LT(k, source.size());
+    // A lost sample is bridged by interpolating its neighbours: within a tenth of a millimetre here.
+    EXPECT_LT((dds::fromMessage(o.pose().pose()).inverse() * source[k].T_odom_camera.pose).log().norm(), 1e-4)
+        << "frame at " << stamp;
+    // The source's first measurement sets its frame and states no covariance; every later one does.
+    EXPECT_EQ(o.pose().covariance_known(), k > 0) << "frame at " << stamp;
+  }
+  EXPECT_TRUE(status->waitFor(
+      [](const auto& all) { return !all.empty() && rejectedCount(all.back(), "bad_odometry") >= 1; },
+      kStatusTimeout))
+      << "the malformed odometry sample was not counted";
   daemon->stop();
   daemon.reset();
 }

@@ -1,11 +1,13 @@
 // The RTAB-Map-style composition end to end on the synthetic 600-frame loop (synthetic_rgbd_rtabmap.yaml):
 // every frame gets a pose from odometry, the Bayes filter detects the return to the start and the verified
 // loop closes through the pose graph, the final trajectory is within 1 cm, and the long-term memory file is
-// a real SQLite database. Sequential, so the figures do not depend on the machine's load.
+// a real SQLite database; with an external odometry instead of visual odometry, loop closure removes its
+// drift. Sequential, so the figures do not depend on the machine's load.
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -14,6 +16,7 @@
 #include "components/component_catalogue.hpp"
 #include "services/evaluation/trajectory_evaluation.hpp"
 #include "services/offline/dataset_runner.hpp"
+#include "services/synthetic/drifting_odometry.hpp"
 #include "tests/support/synthetic_sequences.hpp"
 
 namespace modslam {
@@ -45,9 +48,11 @@ std::size_t countRows(const std::filesystem::path& file, const char* table) {
 // The composition over the whole dataset, sequentially, with its long-term memory in `database` (removed
 // first); every frame must get a pose.
 DatasetRunResult runSequentially(const Dataset& dataset, Composition& composition,
-                                 const std::filesystem::path& database) {
+                                 const std::filesystem::path& database,
+                                 std::shared_ptr<const OdometryStream> external_odometry = nullptr) {
   DatasetRunOptions options;
   options.sequential = true;
+  options.external_odometry = std::move(external_odometry);
   std::filesystem::remove(database);
   options.long_term_memory_file = database.string();
   DatasetRunResult run =
@@ -127,6 +132,44 @@ TEST(RtabmapComposition, LoopsCloseWithLocationsRetrievedFromLongTermMemory) {
       "rtabmap, working memory 24: final ATE %.3f cm, %zu transferred, %zu retrieved, %zu merged, "
       "%zu loops (%zu with a retrieved location), working memory at most %zu\n",
       100 * evaluation.ate_m.rmse, transferred, retrieved, merged, loops, loops_retrieved, largest);
+}
+
+TEST(RtabmapComposition, LoopClosureRemovesTheDriftOfAnExternalOdometry) {
+  const auto dataset = openDataset(testing::cachedSyntheticSequence("loop", 600, false));
+  // modslam_synth's simulated wheel odometry (0.5 % scale error, 0.5 degrees of heading per metre).
+  const std::vector<OdometryMeasurement> odometry =
+      synthetic::simulateDriftingOdometry(dataset->groundTruth(), synthetic::OdometryDrift{});
+  auto stream = std::make_shared<OdometryStream>();
+  stream->add(odometry);
+  stream->close();
+  Composition composition =
+      rtabmapComposition(std::filesystem::path(MODSLAM_SOURCE_DIR) /
+                         "bringup/config/synthetic_rgbd_rtabmap_external_odometry.yaml");
+  const auto database = std::filesystem::path(::testing::TempDir()) / "rtabmap_external_odometry_ltm.db";
+  const DatasetRunResult run = runSequentially(*dataset, composition, database, stream);
+  ASSERT_EQ(run.results.size(), dataset->size());
+  // Odometry is the source's, untouched: only map <- odom moves at a loop.
+  for (std::size_t k = 0; k < run.results.size(); ++k) {
+    ASSERT_TRUE(run.results[k].T_odom_camera) << "frame " << k;
+    ASSERT_LT((run.results[k].T_odom_camera->pose.inverse() * odometry[k].T_odom_camera.pose).log().norm(),
+              1e-9)
+        << "frame " << k;
+  }
+  std::size_t loops = 0;
+  for (const MemoryIterationReport& m : run.memory)
+    loops += m.loop_closed;
+  EXPECT_GE(loops, 1u) << "no loop closed: the drift stays";
+  Trajectory raw;
+  for (const OdometryMeasurement& m : odometry)
+    raw.push_back({m.stamp, m.T_odom_camera.pose});
+  const auto drifting = evaluateTrajectory(dataset->groundTruth(), raw, EvaluationOptions{});
+  const auto evaluation =
+      evaluateTrajectory(dataset->groundTruth(), run.final_trajectory, EvaluationOptions{});
+  EXPECT_EQ(evaluation.matched_poses, dataset->size());
+  EXPECT_LE(evaluation.ate_m.rmse, 0.010);
+  EXPECT_LT(evaluation.ate_m.rmse, drifting.ate_m.rmse / 3);
+  std::printf("rtabmap, external odometry: ATE %.2f cm of the odometry alone, %.2f cm final, %zu loops\n",
+              100 * drifting.ate_m.rmse, 100 * evaluation.ate_m.rmse, loops);
 }
 
 }  // namespace
