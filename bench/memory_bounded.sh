@@ -7,9 +7,9 @@
 # through the time budget). A lap has about 130 locations, more than working memory holds, so a place is
 # found again only after its locations come back from long-term memory.
 # Prints: working memory's largest size against its limit plus the retrieval allowance, long-term memory's
-# growth, the iteration time's p99 against the budget + 20%, the mean iteration time (wall and thread CPU)
-# per 1000 frames and its ratios (last / first 1000, and each 1000 / the same 1000 of the previous lap),
-# the loops closed with a retrieved location, and sqlite3's integrity check of the
+# growth, the vocabulary's size, the iteration time's p99 against the budget + 20%, the mean iteration time
+# (wall and thread CPU) per 1000 frames and its ratios (last / first 1000, and each 1000 / the same 1000 of
+# the previous lap), the loops closed with a retrieved location, and sqlite3's integrity check of the
 # database. Run on an otherwise idle machine: wall times include whatever else the cores run.
 # Usage: bench/memory_bounded.sh [BUILD_DIR] [OUT_DIR]   (defaults build/release, BUILD_DIR/bench/memory)
 set -euo pipefail
@@ -50,6 +50,10 @@ ltm = [i["long_term_memory"] for i in iterations]
 print(f"long-term memory: {ltm[len(ltm) // 4]} after a quarter of the run, {ltm[len(ltm) // 2]} at half, "
       f"{ltm[-1]} at the end; {memory['transferred']} transferred, {memory['retrieved']} retrieved, "
       f"{memory['merged']} merged by rehearsal")
+words = [i["vocabulary_words"] for i in iterations]
+print(f"vocabulary: {words[len(words) // 4]} words after a quarter of the run, {words[len(words) // 2]} at "
+      f"half, {words[-1]} at the end, at most {memory['vocabulary_words_max']} (it forgets the words of "
+      f"locations transferred or merged)")
 wall = [i["total_ms"] for i in iterations]
 p99 = pct(wall, 0.99)
 print(f"iteration time: p50 {pct(wall, 0.5):.1f} ms, p99 {p99:.1f} ms, max {max(wall):.1f} ms "

@@ -76,6 +76,9 @@ class HierarchicalVocabulary : public VisualVocabulary {
   FeatureSet extract(const FeatureSet& features) override;
   // Only quantises: a trained vocabulary does not change.
   FeatureSet learn(const FeatureSet& features) override { return extract(features); }
+  // Trained words and weights do not depend on the keyframes shown: nothing to forget or relearn.
+  void forget(const FeatureSet&) override {}
+  void relearn(const FeatureSet&) override {}
   // Throws std::invalid_argument for a word id outside the vocabulary.
   BowVector bagOfWords(const FeatureSet& with_words) const override;
   std::shared_ptr<const VocabularyVersion> version() override;

@@ -23,8 +23,10 @@ struct IncrementalVocabulary::Words {
   int bytes = 0;
   int new_word_bits = 0;  // new_word_distance in bits of `kind`
   std::vector<std::shared_ptr<const Node>> nodes{std::make_shared<const Node>()};  // [0]: the root
-  std::vector<std::uint32_t> document_frequency;  // one per word: the learnt feature sets holding it
+  // One per word id ever made: the learnt feature sets holding it; 0 for a word forgotten (not in the index).
+  std::vector<std::uint32_t> document_frequency;
   std::uint64_t documents = 0;
+  std::size_t live_words = 0;  // words in the index: those with a document frequency above 0
 };
 
 namespace {
@@ -208,9 +210,11 @@ BowVector bag(const Words& vocabulary, const FeatureSet& with_words) {
                                   " is unknown (" + std::to_string(count) + " words)");
     words.push_back(static_cast<std::uint32_t>(w.value));
   }
-  // Every word has n_w >= 1: learn() creates it and counts its set before a version can see it.
+  // A word in the index has n_w >= 1 (learn() counts its set before a version can see it); a forgotten
+  // word (n_w = 0) weighs nothing, as a word outside the vocabulary.
   return tfIdfBag(std::move(words), [&](std::uint32_t w) {
-    return std::log(double(vocabulary.documents) / vocabulary.document_frequency[w]);
+    const std::uint32_t n = vocabulary.document_frequency[w];
+    return n == 0 ? 0.0 : std::log(double(vocabulary.documents) / n);
   });
 }
 
@@ -222,7 +226,7 @@ class IncrementalVersion : public VocabularyVersion {
     return modslam::quantise(words_, max_checks_, features);
   }
   BowVector bagOfWords(const FeatureSet& with_words) const override { return bag(words_, with_words); }
-  std::size_t wordCount() const override { return words_.document_frequency.size(); }
+  std::size_t wordCount() const override { return words_.live_words; }
 
  private:
   const Words words_;
@@ -266,10 +270,13 @@ void IncrementalVocabulary::fixKind(const FeatureSet& features) {
   words_->new_word_bits = distanceInBits(options_.new_word_distance, features.descriptor_kind);
 }
 
-void IncrementalVocabulary::insert(const std::uint8_t* descriptor) {
+void IncrementalVocabulary::insert(std::uint32_t id, const std::uint8_t* descriptor) {
   const int bytes = words_->bytes;
-  const auto id = static_cast<std::uint32_t>(words_->document_frequency.size());
-  words_->document_frequency.push_back(0);
+  if (id >= words_->document_frequency.size()) {
+    words_->document_frequency.resize(id + 1, 0);
+    leaf_of_.resize(id + 1, kNone);
+  }
+  ++words_->live_words;
   std::uint32_t node = 0;
   while (!words_->nodes[node]->children.empty()) {
     const std::vector<std::uint32_t>& children = words_->nodes[node]->children;
@@ -287,7 +294,18 @@ void IncrementalVocabulary::insert(const std::uint8_t* descriptor) {
   Node& leaf = writableNode(node);
   leaf.words.push_back(id);
   leaf.descriptors.insert(leaf.descriptors.end(), descriptor, descriptor + bytes);
+  leaf_of_[id] = node;
   if (leaf.words.size() > static_cast<std::size_t>(options_.leaf_size)) split(node);
+}
+
+void IncrementalVocabulary::remove(std::uint32_t id) {
+  Node& leaf = writableNode(leaf_of_[id]);
+  const auto at = std::find(leaf.words.begin(), leaf.words.end(), id);
+  const auto row = static_cast<std::ptrdiff_t>(at - leaf.words.begin()) * words_->bytes;
+  leaf.words.erase(at);
+  leaf.descriptors.erase(leaf.descriptors.begin() + row, leaf.descriptors.begin() + row + words_->bytes);
+  leaf_of_[id] = kNone;
+  --words_->live_words;
 }
 
 void IncrementalVocabulary::split(std::uint32_t leaf) {
@@ -333,7 +351,10 @@ void IncrementalVocabulary::split(std::uint32_t leaf) {
   parent.descriptors.clear();
   parent.descriptors.shrink_to_fit();
   for (std::shared_ptr<Node>& child : children) {
-    parent.children.push_back(static_cast<std::uint32_t>(words_->nodes.size()));
+    const auto child_id = static_cast<std::uint32_t>(words_->nodes.size());
+    for (const std::uint32_t w : child->words)
+      leaf_of_[w] = child_id;
+    parent.children.push_back(child_id);
     words_->nodes.push_back(child);
     owned_.push_back(std::move(child));
   }
@@ -356,7 +377,7 @@ FeatureSet IncrementalVocabulary::learn(const FeatureSet& features) {
     std::uint32_t w = nearest(*words_, options_.max_checks, descriptor, queue);
     if (w == kNone) {
       w = static_cast<std::uint32_t>(words_->document_frequency.size());
-      insert(descriptor);
+      insert(w, descriptor);
     }
     out.words[i] = WordId(w);
     seen[i] = w;
@@ -367,6 +388,61 @@ FeatureSet IncrementalVocabulary::learn(const FeatureSet& features) {
     ++words_->document_frequency[w];
   ++words_->documents;
   return out;
+}
+
+namespace {
+
+// The distinct valid words of a feature set learnt earlier, checked against the ids made so far.
+std::vector<std::uint32_t> distinctWords(const FeatureSet& with_words, std::size_t ids, const char* what) {
+  std::vector<std::uint32_t> words;
+  for (const WordId w : with_words.words) {
+    if (!w.valid()) continue;
+    if (w.value >= ids)
+      throw std::invalid_argument(std::string("incremental_vocabulary: ") + what + ": word " +
+                                  std::to_string(w.value) + " was never made (" + std::to_string(ids) +
+                                  " ids)");
+    words.push_back(static_cast<std::uint32_t>(w.value));
+  }
+  std::sort(words.begin(), words.end());
+  words.erase(std::unique(words.begin(), words.end()), words.end());
+  return words;
+}
+
+}  // namespace
+
+void IncrementalVocabulary::forget(const FeatureSet& with_words) {
+  const std::vector<std::uint32_t> words =
+      distinctWords(with_words, words_->document_frequency.size(), "forget");
+  for (const std::uint32_t w : words)
+    if (words_->document_frequency[w] == 0)
+      throw std::invalid_argument("incremental_vocabulary: forget: word " + std::to_string(w) +
+                                  " is in no learnt feature set (forgotten twice?)");
+  if (words_->documents == 0) throw std::invalid_argument("incremental_vocabulary: forget: nothing learnt");
+  published_.reset();
+  for (const std::uint32_t w : words)
+    if (--words_->document_frequency[w] == 0) remove(w);
+  --words_->documents;
+}
+
+void IncrementalVocabulary::relearn(const FeatureSet& with_words) {
+  checkInput(*words_, with_words);
+  fixKind(with_words);
+  published_.reset();
+  // A word removed since comes back with the descriptor of this set's first feature quantised to it: not
+  // the descriptor that made the word, but one within new_word_distance of it, so long-term memory needs
+  // no dictionary of its own (its locations' features carry descriptors and words).
+  for (int i = 0; i < with_words.descriptors.rows; ++i) {
+    const WordId w = with_words.words.at(std::size_t(i));
+    if (!w.valid()) continue;
+    const auto id = static_cast<std::uint32_t>(w.value);
+    if (id >= words_->document_frequency.size() || words_->document_frequency[id] == 0) {
+      if (id < leaf_of_.size() && leaf_of_[id] != kNone) continue;  // already back, from an earlier feature
+      insert(id, with_words.descriptors.ptr<std::uint8_t>(i));
+    }
+  }
+  for (const std::uint32_t w : distinctWords(with_words, words_->document_frequency.size(), "relearn"))
+    ++words_->document_frequency[w];
+  ++words_->documents;
 }
 
 BowVector IncrementalVocabulary::bagOfWords(const FeatureSet& with_words) const {
@@ -383,13 +459,14 @@ std::shared_ptr<const VocabularyVersion> IncrementalVocabulary::version() {
 }
 
 double IncrementalVocabulary::idf(WordId word) const {
-  if (!word.valid() || word.value >= words_->document_frequency.size())
+  if (!word.valid() || word.value >= words_->document_frequency.size() ||
+      words_->document_frequency[word.value] == 0)
     throw std::invalid_argument("incremental_vocabulary: word " + std::to_string(word.value) + " is unknown");
   return std::log(double(words_->documents) / words_->document_frequency[word.value]);
 }
 
 std::size_t IncrementalVocabulary::wordCount() const {
-  return words_->document_frequency.size();
+  return words_->live_words;
 }
 
 std::size_t IncrementalVocabulary::documentCount() const {
@@ -400,7 +477,8 @@ std::string IncrementalVocabulary::description() const {
   const std::string distance =
       words_->kind ? std::to_string(words_->new_word_bits) + " of " + describe(*words_->kind)
                    : std::to_string(options_.new_word_distance) + " of the bits (no kind learnt yet)";
-  return "incremental_vocabulary: " + std::to_string(words_->document_frequency.size()) + " words from " +
+  return "incremental_vocabulary: " + std::to_string(words_->live_words) + " words (of " +
+         std::to_string(words_->document_frequency.size()) + " made) from " +
          std::to_string(words_->documents) + " feature sets, new_word_distance " + distance + ", tree of " +
          std::to_string(words_->nodes.size()) + " nodes (branching " + std::to_string(options_.branching) +
          ", leaf_size " + std::to_string(options_.leaf_size) + "), " + std::to_string(options_.max_checks) +

@@ -20,7 +20,7 @@
 //               view change, so a revisited place shares few words with its first visit.
 //               branching (16), leaf_size (128), max_checks (256): the index, below.
 //
-// Words keep the descriptor that created them and their id forever (ids are stored in keyframe databases;
+// Words keep the descriptor that created them and their id (ids are stored in keyframe databases;
 // no centroid drift, so a word means the same in every bag computed from it). Document frequencies count,
 // per learned feature set, the words it contains; idf = log(N / n_w) over the N learned sets, so a word seen
 // in every keyframe weighs 0 and drops out. A bag computed earlier keeps the idf of its time, as a keyframe
@@ -53,6 +53,15 @@
 // seeds searched together gave the same recall per millisecond as one tree with more checks. Raise
 // max_checks to trade time for recall (bench/place_recognition_bench times learning and queries). Ties
 // between words at the same distance go to the smaller word id among the words compared.
+//
+// Forgetting (RTAB-Map's dictionary follows working memory): forget() takes a learnt set out of N and its
+// words' n_w; a word whose n_w reaches 0 leaves its leaf (the tree keeps its nodes and centroids, so no
+// other word's path changes), so extract() no longer finds it and a bag leaves it out; its id is never given
+// to another word. relearn() counts a set again and puts its removed words back under their own ids, each
+// with the descriptor of the set's first feature quantised to it (within new_word_distance of the word's
+// first descriptor: long-term memory stores features, not a dictionary). The idf is then over the sets
+// learnt and not forgotten: working memory's locations, as RTAB-Map's. Memory: the index holds the live
+// words; 8 bytes per id ever made remain (n_w and the word's leaf).
 //
 // Versions (as VisualVocabulary requires): learn() is for one writer thread and no other method may run
 // during it; version() hands out an immutable copy of the words as they are, which any thread may read.
@@ -97,13 +106,19 @@ class IncrementalVocabulary : public VisualVocabulary {
   FeatureSet extract(const FeatureSet& features) override;
   // Grows the vocabulary from `features` (new words, document frequencies), then returns their words.
   FeatureSet learn(const FeatureSet& features) override;
+  // See the class comment (forgetting). Both throw std::invalid_argument for a word id never made; forget()
+  // also for a set whose words are not all learnt (forgotten twice), relearn() for descriptors of another
+  // kind.
+  void forget(const FeatureSet& with_words) override;
+  void relearn(const FeatureSet& with_words) override;
   // Throws std::invalid_argument for a (valid) word id the vocabulary does not have.
   BowVector bagOfWords(const FeatureSet& with_words) const override;
   std::shared_ptr<const VocabularyVersion> version() override;
   std::size_t wordCount() const override;
   std::string description() const override;
 
-  // log(N / n_w) over the N learned feature sets; throws std::invalid_argument for an unknown word.
+  // log(N / n_w) over the N learned feature sets not forgotten; throws std::invalid_argument for an unknown
+  // or forgotten word.
   double idf(WordId word) const;
   std::size_t documentCount() const;
   const Options& options() const { return options_; }
@@ -118,13 +133,16 @@ class IncrementalVocabulary : public VisualVocabulary {
   // The writer's node `id`, copied first if a published version shares it.
   Node& writableNode(std::uint32_t id);
   void fixKind(const FeatureSet& features);
-  void insert(const std::uint8_t* descriptor);
+  void insert(std::uint32_t id, const std::uint8_t* descriptor);
+  void remove(std::uint32_t id);
   void split(std::uint32_t leaf);
 
   Options options_;
   std::unique_ptr<Words> words_;
   // Per node: the writer's own copy, shared with no version (null when a version shares the node).
   std::vector<std::shared_ptr<Node>> owned_;
+  // Per word id: the leaf holding it, or none once forgotten (the writer's alone: versions copy none of it).
+  std::vector<std::uint32_t> leaf_of_;
   std::shared_ptr<const VocabularyVersion> published_;  // the last version handed out, while still current
 };
 

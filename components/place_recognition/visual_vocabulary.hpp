@@ -43,6 +43,16 @@ class VisualVocabulary : public FComponent<FeatureSet> {
   // from it (new words for descriptors far from every word, document frequencies). A trained vocabulary only
   // quantises.
   virtual FeatureSet learn(const FeatureSet& features) = 0;
+  // A learnt feature set (`with_words` as learn() returned it) leaves the vocabulary's documents: a
+  // location transferred to long-term memory, or merged into another by rehearsal. An incremental
+  // vocabulary lowers its words' document frequencies and removes each word no remaining document holds
+  // (RTAB-Map's dictionary, whose words leave with their last signature), so that it stays as bounded as
+  // working memory. A trained vocabulary keeps its words and weights.
+  virtual void forget(const FeatureSet& with_words) = 0;
+  // A feature set forgotten earlier is learnt again with the words it has (a location retrieved from
+  // long-term memory): an incremental vocabulary counts it again and brings back, under their ids, the words
+  // removed since. A trained vocabulary does nothing.
+  virtual void relearn(const FeatureSet& with_words) = 0;
 
   // The tf-idf bag of words of a feature set whose `words` are filled, L1-normalised, sorted by word.
   virtual BowVector bagOfWords(const FeatureSet& with_words) const = 0;

@@ -86,6 +86,11 @@ void MemoryGroup::process(const LocationCandidate& candidate) {
     change.merges.push_back({location->sample.id, previous->sample.id,
                              previous->sample.T_world_camera.inverse() * location->sample.T_world_camera});
     applyToWorkingMemory(change, report);
+    // The merged location is no document of working memory: its words count only where they also are in
+    // the location it joined (RTAB-Map deletes the merged signature and its unshared words).
+    step = Clock::now();
+    slots_.vocabulary->forget(*location->sample.features);
+    report.words_ms += millisecondsSince(step);
   } else {
     if (previous && previous->sample.odometry && location->sample.odometry) {
       MemoryLink link;
@@ -148,6 +153,7 @@ void MemoryGroup::process(const LocationCandidate& candidate) {
   if (const MemoryLocation* stored = memory->value.location(anchor); stored && stored->sample.odometry)
     map_correction_.publish(stored->sample.T_world_camera * stored->sample.odometry->inverse());
   report.working_memory = memory->value.locations.size();
+  report.vocabulary_words = slots_.vocabulary->wordCount();
   report.long_term_memory = slots_.long_term_memory->snapshot()->value.size();
   report.total_ms = millisecondsSince(start);
   report.cpu_ms = threadCpuMs() - cpu_start;
@@ -162,6 +168,8 @@ void MemoryGroup::retrieve(const std::vector<SampleId>& ids, MemoryIterationRepo
   WorkingMemoryChange change;
   LongTermMemoryChange removed;
   for (const RetrievedLocation& r : loaded) {
+    // Its words count again (and come back if they left with it), before any bag is computed with them.
+    slots_.vocabulary->relearn(*r.location->sample.features);
     change.insertions.push_back(r.location);
     change.added_links.insert(change.added_links.end(), r.links.begin(), r.links.end());
     removed.retrieved.push_back(r.location->sample.id);
@@ -184,6 +192,8 @@ void MemoryGroup::transfer(const std::vector<SampleId>& ids, MemoryIterationRepo
     if (it == memory->value.locations.end()) continue;
     stored.transferred.push_back(it->second);
     change.removals.push_back(id);
+    // Its words leave the vocabulary with it unless a location still in working memory holds them.
+    slots_.vocabulary->forget(*it->second->sample.features);
   }
   // Every link of a transferred location goes with it (the long-term index keeps its neighbours).
   for (const MemoryLink& link : memory->value.links)

@@ -21,6 +21,7 @@ struct MemoryIterationReport {
   bool merged = false;  // rehearsal merged the location into the previous one
   // Sizes after the iteration, and what memory management moved in it.
   std::size_t working_memory = 0, long_term_memory = 0, transferred = 0, retrieved = 0;
+  std::size_t vocabulary_words = 0;  // words in the vocabulary after the iteration (it forgets with transfer)
   // The Bayes filter's highest hypothesis (invalid when it had no candidate) and its posterior.
   SampleId highest_hypothesis;
   double hypothesis_probability = 0;

@@ -143,7 +143,7 @@ nlohmann::json memoryJson(const std::vector<MemoryIterationReport>& memory) {
   nlohmann::json iterations = nlohmann::json::array();
   std::vector<double> total, cpu;
   std::size_t working_memory_max = 0, transferred = 0, retrieved = 0, merged = 0, loops = 0,
-              loops_retrieved = 0;
+              loops_retrieved = 0, vocabulary_max = 0;
   for (const MemoryIterationReport& m : memory) {
     iterations.push_back(
         {{"location", m.location.value},
@@ -164,6 +164,7 @@ nlohmann::json memoryJson(const std::vector<MemoryIterationReport>& memory) {
          {"long_term_memory", m.long_term_memory},
          {"transferred", m.transferred},
          {"retrieved", m.retrieved},
+         {"vocabulary_words", m.vocabulary_words},
          {"highest_hypothesis",
           m.highest_hypothesis.valid() ? nlohmann::json(m.highest_hypothesis.value) : nlohmann::json()},
          {"hypothesis_probability", m.hypothesis_probability},
@@ -176,6 +177,7 @@ nlohmann::json memoryJson(const std::vector<MemoryIterationReport>& memory) {
     total.push_back(m.total_ms);
     cpu.push_back(m.cpu_ms);
     working_memory_max = std::max(working_memory_max, m.working_memory);
+    vocabulary_max = std::max(vocabulary_max, m.vocabulary_words);
     transferred += m.transferred;
     retrieved += m.retrieved;
     merged += m.merged;
@@ -191,7 +193,9 @@ nlohmann::json memoryJson(const std::vector<MemoryIterationReport>& memory) {
           {"retrieved", retrieved},
           {"merged", merged},
           {"loops_closed", loops},
-          {"loops_closed_with_retrieved", loops_retrieved}};
+          {"loops_closed_with_retrieved", loops_retrieved},
+          {"vocabulary_words_max", vocabulary_max},
+          {"vocabulary_words", memory.empty() ? 0 : memory.back().vocabulary_words}};
 }
 
 nlohmann::json countersJson(const PipelineCounters& c) {

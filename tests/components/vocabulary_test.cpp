@@ -572,6 +572,82 @@ TEST(IncrementalVocabulary, ApproximateSearchFindsTheNearestWordOnClusteredData)
   EXPECT_GE(nearest[1], 0.55 * near[1]) << nearest[1] << " of " << near[1];
 }
 
+// RTAB-Map's dictionary follows working memory: a set forgotten takes away the words no other set holds
+// (extract no longer finds them, bags leave them out, the idf is over the sets left), and relearnt it
+// brings them back under their ids, so the bags of the remaining sets are what they were.
+TEST(IncrementalVocabulary, ForgettingASetRemovesItsOwnWordsAndRelearningBringsThemBack) {
+  IncrementalVocabulary vocabulary(IncrementalVocabulary::Options{});
+  std::mt19937 rng(21);
+  const cv::Mat shared = randomDescriptors(30, rng);
+  std::vector<FeatureSet> learnt;
+  for (int doc = 0; doc < 3; ++doc) {
+    cv::Mat d = shared.clone();
+    d.push_back(randomDescriptors(40, rng));  // 40 words only this set has
+    learnt.push_back(vocabulary.learn(featureSet(d)));
+  }
+  ASSERT_EQ(vocabulary.wordCount(), 30u + 3 * 40u);
+  const BowVector bag_before = vocabulary.bagOfWords(learnt[0]);
+  const auto version_before = vocabulary.version();
+
+  vocabulary.forget(learnt[1]);
+  EXPECT_EQ(vocabulary.wordCount(), 30u + 2 * 40u);
+  EXPECT_EQ(vocabulary.documentCount(), 2u);
+  // Its own words are gone: its descriptors find none of them; the shared ones are still found.
+  const FeatureSet requantised = vocabulary.extract(featureSet(learnt[1].descriptors));
+  for (int i = 0; i < 30; ++i)
+    EXPECT_EQ(requantised.words[i], learnt[1].words[i]);
+  for (int i = 30; i < 70; ++i)
+    EXPECT_NE(requantised.words[i], learnt[1].words[i]) << "feature " << i;
+  EXPECT_THROW(vocabulary.idf(learnt[1].words[40]), std::invalid_argument);
+  EXPECT_NEAR(vocabulary.idf(learnt[0].words[40]), std::log(2.0), 1e-12);  // over the two sets left
+  // A bag of the forgotten set keeps only the words still there.
+  for (const auto& [word, weight] : vocabulary.bagOfWords(learnt[1]))
+    EXPECT_TRUE(std::find(learnt[1].words.begin(), learnt[1].words.begin() + 30, word) !=
+                learnt[1].words.begin() + 30);
+  // A version taken before does not change.
+  EXPECT_EQ(version_before->wordCount(), 30u + 3 * 40u);
+  EXPECT_EQ(version_before->quantise(featureSet(learnt[1].descriptors)).words, learnt[1].words);
+  // Forgetting it again is refused: its words are in no learnt set.
+  EXPECT_THROW(vocabulary.forget(learnt[1]), std::invalid_argument);
+
+  vocabulary.relearn(learnt[1]);
+  EXPECT_EQ(vocabulary.wordCount(), 30u + 3 * 40u);
+  EXPECT_EQ(vocabulary.documentCount(), 3u);
+  EXPECT_EQ(vocabulary.extract(featureSet(learnt[1].descriptors)).words, learnt[1].words);
+  EXPECT_EQ(vocabulary.bagOfWords(learnt[0]), bag_before);
+  // A new word after all this gets a new id, never a forgotten one's.
+  const FeatureSet fresh = vocabulary.learn(featureSet(randomDescriptors(1, rng)));
+  EXPECT_EQ(fresh.words[0].value, 30u + 3 * 40u);
+
+  for (const FeatureSet& set : learnt)
+    vocabulary.forget(set);
+  vocabulary.forget(fresh);
+  EXPECT_EQ(vocabulary.wordCount(), 0u);
+  EXPECT_EQ(vocabulary.documentCount(), 0u);
+  EXPECT_FALSE(vocabulary.extract(featureSet(shared)).words[0].valid());
+}
+
+// Words forgotten from a tree of several levels leave their leaves (which may empty); the words left are
+// still found exactly, and the forgotten ones come back on their own paths.
+TEST(IncrementalVocabulary, ForgettingWorksAcrossASplitTree) {
+  IncrementalVocabulary vocabulary(IncrementalVocabulary::Options{});
+  std::mt19937 rng(22);
+  std::vector<FeatureSet> learnt;
+  for (int doc = 0; doc < 40; ++doc)
+    learnt.push_back(vocabulary.learn(featureSet(randomDescriptors(100, rng))));
+  ASSERT_EQ(vocabulary.wordCount(), 4000u);
+  for (int doc = 0; doc < 40; doc += 2)
+    vocabulary.forget(learnt[doc]);
+  EXPECT_EQ(vocabulary.wordCount(), 2000u);
+  for (int doc = 1; doc < 40; doc += 2)
+    ASSERT_EQ(vocabulary.extract(featureSet(learnt[doc].descriptors)).words, learnt[doc].words) << doc;
+  for (int doc = 0; doc < 40; doc += 2)
+    vocabulary.relearn(learnt[doc]);
+  EXPECT_EQ(vocabulary.wordCount(), 4000u);
+  for (int doc = 0; doc < 40; ++doc)
+    ASSERT_EQ(vocabulary.extract(featureSet(learnt[doc].descriptors)).words, learnt[doc].words) << doc;
+}
+
 TEST(IncrementalVocabulary, RegistersAsIncrementalVocabularyWithoutAFile) {
   ComponentRegistry registry;
   IncrementalVocabulary::registerWith(registry);

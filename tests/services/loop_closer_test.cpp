@@ -25,6 +25,8 @@ class NoWords : public VisualVocabulary,
  public:
   FeatureSet extract(const FeatureSet& features) override { return features; }
   FeatureSet learn(const FeatureSet& features) override { return features; }
+  void forget(const FeatureSet&) override {}
+  void relearn(const FeatureSet&) override {}
   FeatureSet quantise(const FeatureSet& features) const override { return features; }
   BowVector bagOfWords(const FeatureSet&) const override { return {}; }
   std::shared_ptr<const VocabularyVersion> version() override { return shared_from_this(); }
