@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <set>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -124,6 +125,19 @@ TEST(RtabmapComposition, LoopsCloseWithLocationsRetrievedFromLongTermMemory) {
   EXPECT_LE(largest, 34u);
   EXPECT_EQ(countRows(database, "locations"), run.memory.back().long_term_memory);
   EXPECT_GT(run.memory.back().long_term_memory, 0u);
+  // The vocabulary follows working memory: its words are exactly those of the locations in it (the words
+  // of locations transferred or merged are forgotten, those of retrieved ones relearnt).
+  std::set<std::uint64_t> working_memory_words;
+  run.map->value.keyframes.forEach([&](const std::shared_ptr<const Keyframe>& location) {
+    for (const WordId w : location->sample.features->words)
+      if (w.valid()) working_memory_words.insert(w.value);
+  });
+  EXPECT_EQ(run.memory.back().vocabulary_words, working_memory_words.size());
+  const std::size_t most_words =
+      std::max_element(run.memory.begin(), run.memory.end(), [](const auto& a, const auto& b) {
+        return a.vocabulary_words < b.vocabulary_words;
+      })->vocabulary_words;
+  EXPECT_LT(run.memory.back().vocabulary_words, most_words);
   const auto evaluation =
       evaluateTrajectory(dataset->groundTruth(), run.final_trajectory, EvaluationOptions{});
   EXPECT_EQ(evaluation.matched_poses, dataset->size());
