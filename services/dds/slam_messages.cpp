@@ -293,6 +293,19 @@ msg::Status encodeStatus(const DaemonHealth& health, const std::optional<Pipelin
     m.mapping_cpu_s(pipeline->mapping_cpu_s);
     m.loop_closing_cpu_s(pipeline->loop_closing_cpu_s);
   }
+  if (pipeline && pipeline->memory) {
+    const MemoryTotals& t = *pipeline->memory;
+    m.memory_valid(true);
+    m.memory().iterations(t.iterations);
+    m.memory().working_memory(static_cast<std::uint32_t>(t.working_memory));
+    m.memory().long_term_memory(static_cast<std::uint32_t>(t.long_term_memory));
+    m.memory().vocabulary_words(static_cast<std::uint32_t>(t.vocabulary_words));
+    m.memory().transferred(t.transferred);
+    m.memory().retrieved(t.retrieved);
+    m.memory().merged(t.merged);
+    m.memory().loops_closed_with_retrieved(t.loops_closed_with_retrieved);
+    m.memory().last_iteration_ms(t.last_iteration_ms);
+  }
   return m;
 }
 
@@ -326,6 +339,19 @@ PipelineCounters decodeCounters(const msg::Status& m) {
   c.tracking_cpu_s = m.tracking_cpu_s();
   c.mapping_cpu_s = m.mapping_cpu_s();
   c.loop_closing_cpu_s = m.loop_closing_cpu_s();
+  if (m.memory_valid()) {
+    MemoryTotals& t = c.memory.emplace();
+    t.iterations = m.memory().iterations();
+    t.working_memory = m.memory().working_memory();
+    t.long_term_memory = m.memory().long_term_memory();
+    t.vocabulary_words = m.memory().vocabulary_words();
+    t.transferred = m.memory().transferred();
+    t.retrieved = m.memory().retrieved();
+    t.merged = m.memory().merged();
+    t.loops_closed = m.loops_closed();
+    t.loops_closed_with_retrieved = m.memory().loops_closed_with_retrieved();
+    t.last_iteration_ms = m.memory().last_iteration_ms();
+  }
   return c;
 }
 

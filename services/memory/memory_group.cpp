@@ -158,6 +158,16 @@ void MemoryGroup::process(const LocationCandidate& candidate) {
   report.total_ms = millisecondsSince(start);
   report.cpu_ms = threadCpuMs() - cpu_start;
   std::lock_guard lock(reports_mutex_);
+  ++totals_.iterations;
+  totals_.working_memory = report.working_memory;
+  totals_.long_term_memory = report.long_term_memory;
+  totals_.vocabulary_words = report.vocabulary_words;
+  totals_.transferred += report.transferred;
+  totals_.retrieved += report.retrieved;
+  totals_.merged += report.merged;
+  totals_.loops_closed += report.loop_closed;
+  totals_.loops_closed_with_retrieved += report.loop_closed && report.loop_location_was_retrieved;
+  totals_.last_iteration_ms = report.total_ms;
   reports_.push_back(std::move(report));
 }
 
@@ -258,6 +268,11 @@ void MemoryGroup::applyToWorkingMemory(const WorkingMemoryChange& change, Memory
   const auto start = Clock::now();
   slots_.working_memory->apply(change);
   report.working_memory_ms += millisecondsSince(start);
+}
+
+MemoryTotals MemoryGroup::totals() const {
+  std::lock_guard lock(reports_mutex_);
+  return totals_;
 }
 
 std::vector<MemoryIterationReport> MemoryGroup::reports() const {

@@ -58,6 +58,7 @@ class MemoryGroup {
     return slots_.working_memory->snapshot();
   }
   std::vector<MemoryIterationReport> reports() const;
+  MemoryTotals totals() const;
   std::uint64_t loopsClosed() const { return loops_closed_.load(); }
 
  private:
@@ -75,6 +76,7 @@ class MemoryGroup {
   std::vector<SampleId> retrieved_;  // locations retrieved so far (to report loops closed with them)
   mutable std::mutex reports_mutex_;
   std::vector<MemoryIterationReport> reports_;
+  MemoryTotals totals_;
   std::atomic<std::uint64_t> loops_closed_{0};
 };
 

@@ -35,4 +35,13 @@ struct MemoryIterationReport {
   std::string loop_refusal;
 };
 
+// Sizes after the latest iteration and totals since the start, kept as iterations complete (for the status
+// topic, without copying every iteration's report).
+struct MemoryTotals {
+  std::uint64_t iterations = 0;
+  std::size_t working_memory = 0, long_term_memory = 0, vocabulary_words = 0;
+  std::uint64_t transferred = 0, retrieved = 0, merged = 0, loops_closed = 0, loops_closed_with_retrieved = 0;
+  double last_iteration_ms = 0;
+};
+
 }  // namespace modslam

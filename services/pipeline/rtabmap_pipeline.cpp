@@ -147,6 +147,7 @@ PipelineCounters RtabmapPipeline::counters() const {
   c.loops_closed = memory_->loopsClosed();
   c.tracking_cpu_s = odometry_cpu_ms_.load() / 1000;
   c.mapping_cpu_s = memory_cpu_ms_.load() / 1000;
+  c.memory = memory_->totals();
   return c;
 }
 

@@ -68,6 +68,7 @@ struct PipelineCounters {
   // and global adjustments; RTAB-Map-style: odometry frames, memory iterations), in seconds: the whole
   // compute behind the frames, beside tracking's latency.
   double tracking_cpu_s = 0, mapping_cpu_s = 0, loop_closing_cpu_s = 0;
+  std::optional<MemoryTotals> memory;  // RTAB-Map-style: the memory group's sizes and totals
 };
 
 // The stamp checks every composition applies before a frame reaches its threads, with the rejection counts

@@ -76,6 +76,15 @@ std::string formatStatus(const msg::Status& m, std::int64_t) {
   if (m.rejected().empty()) block += " none";
   for (const auto& r : m.rejected())
     block += fmt::format(" {} {}", r.name(), r.count());
+  if (m.memory_valid()) {
+    const msg::MemoryStatus& memory = m.memory();
+    block += fmt::format(
+        "\n  memory: {} iterations (last {:.1f} ms), working memory {}, long-term memory {}, vocabulary {} "
+        "words; {} transferred, {} retrieved, {} merged, {} loops with a retrieved location",
+        memory.iterations(), memory.last_iteration_ms(), memory.working_memory(), memory.long_term_memory(),
+        memory.vocabulary_words(), memory.transferred(), memory.retrieved(), memory.merged(),
+        memory.loops_closed_with_retrieved());
+  }
   if (!m.last_reason().empty()) block += "\n  last reason: " + m.last_reason();
   return block;
 }

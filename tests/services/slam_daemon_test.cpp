@@ -502,6 +502,14 @@ TEST(SlamDaemon, AnExternalOdometryTopicDrivesTheExternalOdometryEstimator) {
       [](const auto& all) { return !all.empty() && rejectedCount(all.back(), "bad_odometry") >= 1; },
       kStatusTimeout))
       << "the malformed odometry sample was not counted";
+  // The memory group's figures are on the status topic too: one iteration per location so far.
+  EXPECT_TRUE(status->waitFor(
+      [](const auto& all) {
+        return !all.empty() && all.back().memory_valid() && all.back().memory().iterations() >= 1 &&
+               all.back().memory().working_memory() >= 1 && all.back().memory().vocabulary_words() > 0;
+      },
+      kStatusTimeout))
+      << "no memory figures on the status topic";
   daemon->stop();
   daemon.reset();
 }

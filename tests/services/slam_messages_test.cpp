@@ -419,6 +419,36 @@ TEST(SlamMessages, StatusMergesRejectionsAndReportsQueues) {
   EXPECT_EQ(m.queues()[4].name(), "loop_keyframes");
   EXPECT_TRUE(m.calibrated());
   EXPECT_EQ(m.map_points(), 4000u);
+  EXPECT_FALSE(m.memory_valid());  // an ORB-SLAM2-style composition has no memory group
+
+  // The RTAB-Map-style composition's memory, there and back.
+  MemoryTotals memory;
+  memory.iterations = 40;
+  memory.working_memory = 24;
+  memory.long_term_memory = 16;
+  memory.vocabulary_words = 9000;
+  memory.transferred = 20;
+  memory.retrieved = 4;
+  memory.merged = 3;
+  memory.loops_closed = 2;
+  memory.loops_closed_with_retrieved = 1;
+  memory.last_iteration_ms = 12.5;
+  pipeline.memory = memory;
+  const msg::Status with_memory = encodeStatus(health, pipeline, 0);
+  ASSERT_TRUE(with_memory.memory_valid());
+  EXPECT_EQ(with_memory.memory().working_memory(), 24u);
+  EXPECT_EQ(with_memory.memory().vocabulary_words(), 9000u);
+  const PipelineCounters decoded = decodeCounters(with_memory);
+  ASSERT_TRUE(decoded.memory);
+  EXPECT_EQ(decoded.memory->iterations, 40u);
+  EXPECT_EQ(decoded.memory->long_term_memory, 16u);
+  EXPECT_EQ(decoded.memory->transferred, 20u);
+  EXPECT_EQ(decoded.memory->retrieved, 4u);
+  EXPECT_EQ(decoded.memory->merged, 3u);
+  EXPECT_EQ(decoded.memory->loops_closed, 2u);
+  EXPECT_EQ(decoded.memory->loops_closed_with_retrieved, 1u);
+  EXPECT_DOUBLE_EQ(decoded.memory->last_iteration_ms, 12.5);
+  EXPECT_FALSE(decodeCounters(m).memory);
 
   const msg::Status uncalibrated = encodeStatus(DaemonHealth{}, std::nullopt, 0);
   ASSERT_EQ(uncalibrated.queues().size(), 1u);
