@@ -58,13 +58,28 @@ struct Loop {
   std::string label;
 };
 
+// The loops a run closed: the ORB-SLAM2-style composition's loop corrections, or the RTAB-Map-style
+// composition's memory iterations that closed one.
 std::vector<Loop> loopsOf(const RunFigures& run) {
   std::vector<Loop> loops;
   for (const auto& loop : jsonAt(run.timings, {"loop_closing", "loops"}))
     loops.push_back({loop["stamp"].get<double>(), "loop " + std::to_string(loop["keyframe"].get<long>()) +
                                                       "-" +
                                                       std::to_string(loop["loop_keyframe"].get<long>())});
+  for (const auto& iteration : jsonAt(run.timings, {"memory", "per_iteration"}))
+    if (iteration.value("loop_closed", false))
+      loops.push_back({iteration["stamp"].get<double>(),
+                       "loop " + std::to_string(iteration["location"].get<long>()) + "-" +
+                           std::to_string(iteration["loop_location"].get<long>())});
   return loops;
+}
+
+// The compared composition's median run, when there is one with a final trajectory.
+const RunFigures* comparedRun(const BenchmarkInputs& inputs) {
+  if (!inputs.compared) return nullptr;
+  const int median = medianRun(inputs.compared->runs);
+  if (median < 0 || !inputs.compared->runs[median].final_accuracy) return nullptr;
+  return &inputs.compared->runs[median];
 }
 
 // Nearest-rank percentile, for the histogram's clip (p99.9, which LatencySummary does not carry).
@@ -80,7 +95,12 @@ void trajectoryPlots(const BenchmarkInputs& inputs, const RunFigures& run,
   const auto& errors = run.final_accuracy->ate_errors;
   const Plane plane = widestPlane(errors);
   const double start = errors.empty() ? 0.0 : errors.front().gt_stamp;
-  const std::string method = "modslam (final, run " + std::to_string(run.index) + ")";
+  const std::string method =
+      "modslam " + inputs.composition + " (final, run " + std::to_string(run.index) + ")";
+  const RunFigures* compared = comparedRun(inputs);
+  const std::string compared_method = compared ? "modslam " + inputs.compared->composition + " (final, run " +
+                                                     std::to_string(compared->index) + ")"
+                                               : std::string();
 
   LineChart top({.title = "Trajectory from above (" + plane.name() + " plane), aligned to ground truth",
                  .x_label = std::string(1, "xyz"[plane.u]) + " (m)",
@@ -88,6 +108,8 @@ void trajectoryPlots(const BenchmarkInputs& inputs, const RunFigures& run,
                  .equal_axes = true});
   top.add({"ground truth", projected(errors, plane, false)});
   top.add({method, projected(errors, plane, true)});
+  // Both compositions are aligned to the same ground truth, so their trajectories share the axes.
+  if (compared) top.add({compared_method, projected(compared->final_accuracy->ate_errors, plane, true)});
   for (const auto& baseline : inputs.baselines)
     if (baseline.accuracy)
       top.add(
@@ -115,13 +137,15 @@ void trajectoryPlots(const BenchmarkInputs& inputs, const RunFigures& run,
                      .y_from_zero = true});
     chart.add({"", {}});
     chart.add({method, errorOverTime(errors, start)});
+    if (compared) chart.add({compared_method, errorOverTime(compared->final_accuracy->ate_errors, start)});
     for (const auto& baseline : inputs.baselines)
       if (baseline.accuracy)
         chart.add({with_baselines ? odometryBaselineName(baseline.run.kind) : "",
                    with_baselines ? errorOverTime(baseline.accuracy->ate_errors, start)
                                   : std::vector<cv::Point2d>{}});
     if (run.online_accuracy)
-      chart.add({"modslam (online, as published)", errorOverTime(run.online_accuracy->ate_errors, start)});
+      chart.add({"modslam " + inputs.composition + " (online, as published)",
+                 errorOverTime(run.online_accuracy->ate_errors, start)});
     for (const Loop& loop : loopsOf(run))
       chart.addVerticalMarker(loop.stamp - start, loop.label);
     return chart.render();
@@ -130,6 +154,50 @@ void trajectoryPlots(const BenchmarkInputs& inputs, const RunFigures& run,
   if (!inputs.baselines.empty()) cv::vconcat(panels, errorChart(false), panels);
   writePng(directory / "trajectory_error.png", panels);
   files.push_back("trajectory_error.png");
+}
+
+// The RTAB-Map-style composition's memory over one run: working and long-term memory sizes, the
+// vocabulary's words and the iteration time, with the loops closed marked.
+void memoryPlot(const RunFigures& run, const std::string& composition, const std::string& file,
+                const std::filesystem::path& directory, std::vector<std::string>& files) {
+  const auto& iterations = jsonAt(run.timings, {"memory", "per_iteration"});
+  if (iterations.empty()) return;
+  const double start = iterations.front()["stamp"].get<double>();
+  ChartSeries working{"working memory", {}}, long_term{"long-term memory", {}}, words{"vocabulary", {}},
+      total{"iteration", {}};
+  for (const auto& i : iterations) {
+    const double t = i["stamp"].get<double>() - start;
+    working.points.emplace_back(t, i["working_memory"].get<double>());
+    long_term.points.emplace_back(t, i["long_term_memory"].get<double>());
+    words.points.emplace_back(t, i.value("vocabulary_words", 0.0));
+    total.points.emplace_back(t, i["total_ms"].get<double>());
+  }
+  const std::string title = "Memory over time (" + composition + ", run " + std::to_string(run.index) + ")";
+  LineChart sizes(
+      {.title = title, .x_label = "time (s)", .y_label = "locations", .height = 400, .y_from_zero = true});
+  sizes.add(std::move(working));
+  sizes.add(std::move(long_term));
+  LineChart vocabulary({.x_label = "time (s)", .y_label = "words", .height = 300, .y_from_zero = true});
+  vocabulary.add({"", {}});
+  vocabulary.add({"", {}});
+  vocabulary.add(std::move(words));
+  LineChart time({.x_label = "time (s)",
+                  .y_label = "iteration (ms)",
+                  .height = 300,
+                  .y_from_zero = true,
+                  .line_thickness = 1});
+  time.add({"", {}});
+  time.add({"", {}});
+  time.add({"", {}});
+  time.add(std::move(total));
+  for (const Loop& loop : loopsOf(run)) {
+    sizes.addVerticalMarker(loop.stamp - start, "");
+    time.addVerticalMarker(loop.stamp - start, "");
+  }
+  cv::Mat panels;
+  cv::vconcat(std::vector<cv::Mat>{sizes.render(), vocabulary.render(), time.render()}, panels);
+  writePng(directory / file, panels);
+  files.push_back(file);
 }
 
 void latencyHistogram(const BenchmarkInputs& inputs, const std::filesystem::path& directory,
@@ -230,7 +298,11 @@ std::vector<std::string> writeBenchmarkPlots(const BenchmarkInputs& inputs,
   if (median >= 0) {
     stageTimings(inputs.runs[median], directory, files);
     mapSize(inputs.runs[median], directory, files);
+    memoryPlot(inputs.runs[median], inputs.composition, "memory.png", directory, files);
   }
+  if (const RunFigures* compared = comparedRun(inputs))
+    memoryPlot(*compared, inputs.compared->composition,
+               files.back() == "memory.png" ? "memory_compared.png" : "memory.png", directory, files);
   return files;
 }
 

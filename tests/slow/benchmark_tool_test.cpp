@@ -170,6 +170,10 @@ TEST(BenchmarkTool, TwoCompositionsRunOverTheSameFramesAndAreReportedSideBySide)
   const std::string md((std::istreambuf_iterator<char>(md_file)), {});
   EXPECT_NE(md.find("| | figure | **A: orbslam2** | **B: rtabmap** | B / A |"), std::string::npos) << md;
   EXPECT_NE(md.find("| memory iteration p50 (ms) | n/a ["), std::string::npos) << md;
+  // The plots show both compositions; the RTAB-Map-style one's memory has a plot of its own.
+  expectPlots(out, report);
+  EXPECT_NE(std::find(report["plots"].begin(), report["plots"].end(), "memory.png"), report["plots"].end());
+  EXPECT_EQ(cv::imread((out / "memory.png").string()).cols, 1000);
 }
 
 // Over DDS the pose is timed from the sensor's publish to the subscriber's receipt, and modslam_record
