@@ -23,6 +23,8 @@ memory:
   rehearsal: {component: similarity_rehearsal}           # merge into the previous location above 0.6
   working_memory: {component: working_memory_store}      # DS: RAM
   long_term_memory: {component: sqlite_long_term_memory} # DS: modslam_run puts it in OUT/long_term_memory.db
+  database: {component: inverted_index_keyframe_store}  # DS: working memory's bags by word (ORB-SLAM2's database)
+  database_query: {component: inverted_index_lookup}     # C3: the locations sharing words (ORB-SLAM2's lookup)
   loop_detector: {component: bayes_loop_detector}        # C6: Bayes filter, loop threshold 0.11
   memory_manager: {component: rtabmap_memory_manager}    # DM: retrieval and transfer
   verifier: {component: rigid_loop_verifier}             # C6 with transform: ORB-SLAM2's loop verifier

@@ -138,6 +138,8 @@ CorrespondenceSet<C6SampleSample> BayesLoopDetector::match(const MemoryLoopDetec
   const WorkingMemory& memory = *input.memory;
   const MemoryLocation* current = memory.location(input.current);
   if (!current) throw std::invalid_argument("bayes loop detection: current location not in working memory");
+  if (!input.index || !input.lookup)
+    throw std::invalid_argument("bayes loop detection needs the place index and its C3 lookup");
 
   if (options_.reset_after_loop && loopAcceptedSincePreviousCall(memory)) {
     posterior_.clear();
@@ -170,11 +172,29 @@ CorrespondenceSet<C6SampleSample> BayesLoopDetector::match(const MemoryLoopDetec
   double virtual_prediction = 0;
   std::map<SampleId, double> prediction = predict(memory, previous, virtual_prediction);
 
+  // C3: the locations sharing a word with the current one. Their L1 score sums over the shared words only
+  // (bowScore's sum, in the same word order, so the same number); a location sharing none scores 0.
+  const BowVector& query = current->sample.bow;
+  const CorrespondenceSet<C3FeatureSample> shared = input.lookup->match({input.index, &query});
+  std::map<SampleId, double> common;
+  auto query_word = query.begin();
+  for (const C3FeatureSample& entry : shared.items) {
+    while (query_word->first != entry.word)
+      ++query_word;  // entries are grouped by word in the query's order
+    const BowVector* bag = input.index->documents.find(entry.sample);
+    if (!bag) continue;
+    const auto in_bag = std::lower_bound(bag->begin(), bag->end(), entry.word,
+                                         [](const auto& a, const WordId& w) { return a.first < w; });
+    if (in_bag == bag->end() || in_bag->first != entry.word) continue;
+    const double va = query_word->second, vb = in_bag->second;
+    common[entry.sample] += std::abs(va) + std::abs(vb) - std::abs(va - vb);
+  }
   std::vector<double> scores;
   scores.reserve(candidates.size());
   double mean = 0;
   for (const SampleId id : candidates) {
-    scores.push_back(bowScore(current->sample.bow, memory.location(id)->sample.bow));
+    const auto it = common.find(id);
+    scores.push_back(it == common.end() ? 0.0 : 0.5 * it->second);
     mean += scores.back();
   }
   mean /= double(scores.size());

@@ -1,7 +1,10 @@
 // BayesLoopDetector — role C (C6 sample-sample, hypotheses): RTAB-Map's loop-closure detection, a discrete
 // Bayes filter over the locations of working memory. Registered as "bayes_loop_detector".
 //
-//   input:      MemoryLoopDetectionInput: a working-memory version holding the current location, and its id.
+//   input:      MemoryLoopDetectionInput: a working-memory version holding the current location, and its id;
+//               a place-recognition index (KeyframeIndex) of working memory's bags and the C3 lookup over it
+//               (memory.database and memory.database_query: the classes of the ORB-SLAM2-style
+//               composition's keyframe database and its lookup).
 //   output:     CorrespondenceSet<C6SampleSample>: empty, or one kLoopHypothesis {from = current, to = the
 //               most probable location, weight = its posterior} when that posterior exceeds loop_threshold.
 //               No transform: verifying it is another component's job.
@@ -34,11 +37,12 @@
 //     gains from another one being gone. With the defaults a location inside a chain keeps 0.225 and
 //     gives 0.185, 0.103, 0.039, 0.010 at 1..4 hops on either side; at a chain's end 0.36, 0.30, 0.16,
 //     0.062, 0.016.
-//  3. Likelihood. s_i = bowScore(current, i); mu and sigma their mean and (population) standard deviation
-//     over H; L_i = (s_i - sigma) / mu when s_i > mu + sigma, else 1; L_v = mu / sigma + 1: a frame whose
-//     scores all look alike is a new place, one that stands out from the spread is a revisit. With no
-//     spread (sigma = 0: one candidate, or all scored alike) the frame tells nothing: L = 1 (prediction only)
-//     and no hypothesis.
+//  3. Likelihood. s_i = bowScore(current, i), summed over the words C3 says the two share (a location
+//     sharing none scores 0: as RTAB-Map scores through its dictionary's inverted index); mu and sigma their
+//     mean and (population) standard deviation over H; L_i = (s_i - sigma) / mu when s_i > mu + sigma, else
+//     1; L_v = mu / sigma + 1: a frame whose scores all look alike is a new place, one that stands out from
+//     the spread is a revisit. With no spread (sigma = 0: one candidate, or all scored alike) the frame tells
+//     nothing: L = 1 (prediction only) and no hypothesis.
 //  4. Posterior P ∝ L Q over H and v, normalised.
 //  5. Decision: the most probable location is the hypothesis when its own posterior exceeds
 //     loop_threshold. RTAB-Map's code compares 1 - P(v) instead, the mass of every location together; but

@@ -14,6 +14,7 @@
 
 #include <Eigen/Core>
 
+#include "components/place_recognition/inverted_index_lookup.hpp"
 #include "components/storage/keyframe_map.hpp"
 #include "core/camera/pinhole_camera.hpp"
 #include "core/concurrency/versioned_snapshot.hpp"
@@ -122,9 +123,13 @@ struct RehearsalInput {
 
 // C6 loop-closure detection over working memory: the new location (already in `memory`) against the others.
 // (Not LoopDetectionInput: that is the ORB-SLAM2-style detector's, and the catalogue includes both.)
+// The locations' shared words come from C3 over a place-recognition index of working memory's bags (the
+// DS and C3 components the ORB-SLAM2-style composition's keyframe database is made of).
 struct MemoryLoopDetectionInput {
   const WorkingMemory* memory = nullptr;
   SampleId current;
+  const KeyframeIndex* index = nullptr;  // every location of `memory` with its bag as stored there
+  KeyframeIndexLookup* lookup = nullptr;
 };
 
 // DM memory management, after the iteration's loop detection: what to transfer and what to retrieve.

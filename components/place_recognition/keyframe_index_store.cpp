@@ -9,17 +9,46 @@ namespace modslam {
 namespace {
 using Postings = std::vector<SampleId>;
 
+void removeWord(PersistentTable<WordId, Postings>::Editor& postings, WordId word, SampleId keyframe) {
+  const Postings* list = postings.find(word);
+  if (!list) return;
+  auto edited = std::make_shared<Postings>(*list);
+  edited->erase(std::remove(edited->begin(), edited->end(), keyframe), edited->end());
+  if (edited->empty())
+    postings.erase(word);
+  else
+    postings.set(word, std::move(edited));
+}
+
+void addWord(PersistentTable<WordId, Postings>::Editor& postings, WordId word, SampleId keyframe) {
+  if (!word.valid()) return;
+  auto edited = std::make_shared<Postings>();
+  if (const Postings* list = postings.find(word)) *edited = *list;
+  edited->insert(std::upper_bound(edited->begin(), edited->end(), keyframe), keyframe);
+  postings.set(word, std::move(edited));
+}
+
 void removeFrom(PersistentTable<WordId, Postings>::Editor& postings, const BowVector& bow,
                 SampleId keyframe) {
-  for (const auto& [word, weight] : bow) {
-    const Postings* list = postings.find(word);
-    if (!list) continue;
-    auto edited = std::make_shared<Postings>(*list);
-    edited->erase(std::remove(edited->begin(), edited->end(), keyframe), edited->end());
-    if (edited->empty())
-      postings.erase(word);
-    else
-      postings.set(word, std::move(edited));
+  for (const auto& [word, weight] : bow)
+    removeWord(postings, word, keyframe);
+}
+
+// A keyframe's bag replaced by another: only the words that left or joined it change posting lists (new
+// weights for the same words, as after an idf change, edit none).
+void replaceIn(PersistentTable<WordId, Postings>::Editor& postings, const BowVector& before,
+               const BowVector& after, SampleId keyframe) {
+  auto b = before.begin();
+  auto a = after.begin();
+  while (b != before.end() || a != after.end()) {
+    if (a == after.end() || (b != before.end() && b->first < a->first)) {
+      removeWord(postings, (b++)->first, keyframe);
+    } else if (b == before.end() || a->first < b->first) {
+      addWord(postings, (a++)->first, keyframe);
+    } else {
+      ++a;
+      ++b;
+    }
   }
 }
 }  // namespace
@@ -38,13 +67,11 @@ void KeyframeIndexStore::apply(const KeyframeIndexChange& change) {
     documents.erase(keyframe);
   }
   for (const auto& [keyframe, bow] : change.added) {
-    if (const BowVector* previous = documents.find(keyframe)) removeFrom(postings, *previous, keyframe);
-    for (const auto& [word, weight] : bow) {
-      if (!word.valid()) continue;
-      auto edited = std::make_shared<Postings>();
-      if (const Postings* list = postings.find(word)) *edited = *list;
-      edited->insert(std::upper_bound(edited->begin(), edited->end(), keyframe), keyframe);
-      postings.set(word, std::move(edited));
+    if (const BowVector* previous = documents.find(keyframe)) {
+      replaceIn(postings, *previous, bow, keyframe);
+    } else {
+      for (const auto& [word, weight] : bow)
+        addWord(postings, word, keyframe);
     }
     documents.set(keyframe, std::make_shared<const BowVector>(bow));
   }

@@ -38,6 +38,8 @@ MemorySlots MemorySlots::fromComposition(Composition& c, const ComponentRegistry
           : SlotConfig{configured.path, configured.component,
                        configured.parameters.withDefault("file", long_term_memory_file)};
   s.long_term_memory = r.create<LongTermMemory>(long_term);
+  s.database = r.create<KeyframeIndexStorage>(c.slot("memory", "database"));
+  s.database_query = r.create<KeyframeIndexLookup>(c.slot("memory", "database_query"));
   s.loop_detector =
       r.create<CComponent<MemoryLoopDetectionInput, C6SampleSample>>(c.slot("memory", "loop_detector"));
   s.memory_manager = r.create<DMComponent<MemoryManagementInput>>(c.slot("memory", "memory_manager"));
@@ -109,10 +111,22 @@ void MemoryGroup::process(const LocationCandidate& candidate) {
     report.words_ms += millisecondsSince(step);
     applyToWorkingMemory(change, report);
 
-    // C6: the Bayes filter's hypothesis over working memory.
+    // DS: the place index mirrors working memory's bags (locations gone since are erased, every bag is the
+    // one just computed), then C6: the Bayes filter's hypothesis over working memory.
     step = Clock::now();
     memory = slots_.working_memory->snapshot();
-    const auto hypotheses = slots_.loop_detector->match({&memory->value, location->sample.id});
+    KeyframeIndexChange indexed;
+    for (const SampleId id : indexed_)
+      if (!memory->value.location(id)) indexed.erased.push_back(id);
+    indexed_.clear();
+    for (const auto& [id, stored] : memory->value.locations) {
+      indexed.added.push_back({id, stored->sample.bow});
+      indexed_.insert(id);
+    }
+    slots_.database->apply(indexed);
+    const auto index = slots_.database->snapshot();
+    const auto hypotheses = slots_.loop_detector->match(
+        {&memory->value, location->sample.id, &index->value, slots_.database_query.get()});
     report.detection_ms = millisecondsSince(step);
     std::string figures;
     for (const auto& [name, value] : slots_.loop_detector->lastFigures()) {

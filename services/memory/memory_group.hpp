@@ -14,11 +14,14 @@
 
 #include <memory>
 #include <mutex>
+#include <set>
 #include <vector>
 
 #include "components/loop_closing/loop_closing_inputs.hpp"
 #include "components/memory/long_term_memory.hpp"
 #include "components/memory/working_memory_store.hpp"
+#include "components/place_recognition/inverted_index_lookup.hpp"
+#include "components/place_recognition/keyframe_index_store.hpp"
 #include "components/place_recognition/visual_vocabulary.hpp"
 #include "core/composition/component_registry.hpp"
 #include "core/composition/composition.hpp"
@@ -33,6 +36,10 @@ struct MemorySlots {
   std::shared_ptr<DMComponent<RehearsalInput>> rehearsal;
   std::shared_ptr<WorkingMemoryStorage> working_memory;
   std::shared_ptr<LongTermMemory> long_term_memory;
+  // DS and C3 of place recognition, the ORB-SLAM2-style composition's keyframe database classes: an index of
+  // working memory's bags, and the lookup loop detection finds shared words with.
+  std::shared_ptr<KeyframeIndexStorage> database;
+  std::shared_ptr<KeyframeIndexLookup> database_query;
   std::shared_ptr<CComponent<MemoryLoopDetectionInput, C6SampleSample>> loop_detector;
   std::shared_ptr<DMComponent<MemoryManagementInput>> memory_manager;
   std::shared_ptr<CComponent<LoopVerificationInput, C6SampleSample>> verifier;
@@ -73,7 +80,9 @@ class MemoryGroup {
   PinholeCamera camera_;
   double bf_;
   VersionedSnapshot<SE3> map_correction_;
-  std::vector<SampleId> retrieved_;  // locations retrieved so far (to report loops closed with them)
+  std::vector<SampleId> retrieved_;
+  std::set<SampleId> indexed_;  // the locations slots_.database holds  // locations retrieved so far (to
+                                // report loops closed with them)
   mutable std::mutex reports_mutex_;
   std::vector<MemoryIterationReport> reports_;
   MemoryTotals totals_;

@@ -14,6 +14,9 @@
 #include <gtest/gtest.h>
 
 #include "components/component_catalogue.hpp"
+#include "components/place_recognition/inverted_index_lookup.hpp"
+#include "components/place_recognition/keyframe_index_store.hpp"
+#include "components/place_recognition/visual_vocabulary.hpp"
 #include "core/composition/component_registry.hpp"
 
 namespace modslam {
@@ -116,6 +119,20 @@ void append(WorkingMemory& memory, SampleId id, BowVector bow) {
   memory.newest = id;
 }
 
+// Loop detection over `memory` as the memory group runs it: C3 over a place index of working memory's bags
+// (inverted_index_keyframe_store, inverted_index_lookup).
+CorrespondenceSet<C6SampleSample> detect(BayesLoopDetector& detector, const WorkingMemory& memory,
+                                         SampleId current) {
+  KeyframeIndexStore store;
+  KeyframeIndexChange change;
+  for (const auto& [id, location] : memory.locations)
+    change.added.push_back({id, location->sample.bow});
+  store.apply(change);
+  const auto index = store.snapshot();
+  InvertedIndexLookup lookup;
+  return detector.match({&memory, current, &index->value, &lookup});
+}
+
 double totalProbability(const BayesLoopDetector& detector) {
   double total = detector.lastIteration().virtual_probability;
   for (const auto& [id, p] : detector.posterior())
@@ -128,7 +145,7 @@ void firstPass(BayesLoopDetector& detector, WorkingMemory& memory, Appearance& a
                std::size_t places) {
   for (std::size_t i = 0; i < places; ++i) {
     append(memory, idOf(i), appearance.nextPlace());
-    EXPECT_TRUE(detector.match({&memory, idOf(i)}).empty()) << "new place " << i;
+    EXPECT_TRUE(detect(detector, memory, idOf(i)).empty()) << "new place " << i;
   }
 }
 
@@ -151,7 +168,7 @@ TEST(BayesLoopDetector, AFirstPassGivesNoHypothesisAndTheVirtualPlaceDominates) 
     WorkingMemory memory;
     for (std::size_t i = 0; i < 80; ++i) {
       append(memory, idOf(i), appearance.nextPlace());
-      EXPECT_TRUE(detector.match({&memory, idOf(i)}).empty()) << "seed " << seed << ", place " << i;
+      EXPECT_TRUE(detect(detector, memory, idOf(i)).empty()) << "seed " << seed << ", place " << i;
       const auto& it = detector.lastIteration();
       // The current location and the 10 before it are not candidates.
       EXPECT_EQ(it.candidates, i > 10 ? i - 10 : 0);
@@ -173,7 +190,7 @@ TEST(BayesLoopDetector, ARevisitIsFoundWithinAFewFramesAndFollowedAlongThePath) 
     std::optional<std::size_t> first_found;
     for (std::size_t place = 20; place < 32; ++place) {
       const SampleId current = revisit(place);
-      const auto hypotheses = detector.match({&memory, current});
+      const auto hypotheses = detect(detector, memory, current);
       const auto& it = detector.lastIteration();
       if (!first_found && hypotheses.empty()) continue;
       if (!first_found) first_found = place;
@@ -203,7 +220,7 @@ TEST(BayesLoopDetector, TheRecentWindowIsNeitherScoredNorAHypothesisEvenWhenIden
   for (std::size_t i = 40; i < 50; ++i) {
     append(memory, idOf(i), still);
     identical.insert(idOf(i));
-    EXPECT_TRUE(detector.match({&memory, idOf(i)}).empty()) << i;
+    EXPECT_TRUE(detect(detector, memory, idOf(i)).empty()) << i;
     EXPECT_EQ(detector.lastIteration().candidates, memory.locations.size() - 11);
     for (const auto& [id, p] : detector.posterior())
       EXPECT_FALSE(identical.count(id)) << "recent location " << id.value << " is in the posterior";
@@ -219,7 +236,7 @@ TEST(BayesLoopDetector, TheRecentWindowIsNeitherScoredNorAHypothesisEvenWhenIden
   std::size_t found = 0;
   for (std::size_t i = 40; i < 50; ++i) {
     append(again, idOf(i), still_again);
-    const auto hypotheses = short_window.match({&again, idOf(i)});
+    const auto hypotheses = detect(short_window, again, idOf(i));
     for (const auto& h : hypotheses) {
       EXPECT_GE(indexOf(h.to), 40u);
       EXPECT_LT(indexOf(h.to), i - 3) << "a hypothesis in the window";
@@ -236,7 +253,7 @@ TEST(BayesLoopDetector, TransferredLocationsLeaveThePosteriorAndRetrievedOnesRej
   firstPass(detector, memory, appearance, 60);
   Revisit revisit{memory, appearance, 60};
   for (std::size_t place = 20; place < 24; ++place)
-    detector.match({&memory, revisit(place)});
+    detect(detector, memory, revisit(place));
   ASSERT_LE(std::abs(double(indexOf(detector.lastIteration().highest)) - 23.0), 1.0);
 
   // Memory management transfers places 16..30 (the peak and its neighbourhood) to long-term memory.
@@ -253,7 +270,7 @@ TEST(BayesLoopDetector, TransferredLocationsLeaveThePosteriorAndRetrievedOnesRej
     if (touches) their_links.push_back(l);
     return touches;
   });
-  detector.match({&memory, revisit(24)});
+  detect(detector, memory, revisit(24));
   for (const auto& [id, p] : detector.posterior())
     EXPECT_FALSE(gone.count(id)) << "transferred location " << id.value << " is still in the posterior";
   EXPECT_EQ(detector.posterior().size(), memory.locations.size() - 11);
@@ -263,7 +280,7 @@ TEST(BayesLoopDetector, TransferredLocationsLeaveThePosteriorAndRetrievedOnesRej
   for (const auto& l : transferred)
     memory.locations[l->sample.id] = l;
   memory.links.insert(memory.links.end(), their_links.begin(), their_links.end());
-  detector.match({&memory, revisit(25)});
+  detect(detector, memory, revisit(25));
   for (const SampleId id : gone) {
     ASSERT_TRUE(detector.posterior().count(id)) << "retrieved location " << id.value << " is not a candidate";
     EXPECT_GT(detector.posterior().at(id), 0.0);
@@ -271,7 +288,7 @@ TEST(BayesLoopDetector, TransferredLocationsLeaveThePosteriorAndRetrievedOnesRej
   EXPECT_NEAR(totalProbability(detector), 1.0, 1e-12);
   std::size_t found = 0;
   for (std::size_t place = 26; place < 32; ++place) {
-    for (const auto& h : detector.match({&memory, revisit(place)})) {
+    for (const auto& h : detect(detector, memory, revisit(place))) {
       EXPECT_LE(std::abs(double(indexOf(h.to)) - double(place)), 1.0) << place;
       ++found;
     }
@@ -286,7 +303,7 @@ TEST(BayesLoopDetector, ThePredictionSpreadsAPeakToItsGraphNeighboursBeforeAnyEv
   firstPass(detector, memory, appearance, 60);
   Revisit revisit{memory, appearance, 60};
   for (std::size_t place = 30; place < 34; ++place)
-    detector.match({&memory, revisit(place)});
+    detect(detector, memory, revisit(place));
   const SampleId peak = detector.lastIteration().highest;
   ASSERT_LE(std::abs(double(indexOf(peak)) - 33.0), 1.0);
   const std::map<SampleId, double> before = detector.posterior();
@@ -296,7 +313,7 @@ TEST(BayesLoopDetector, ThePredictionSpreadsAPeakToItsGraphNeighboursBeforeAnyEv
   for (std::uint32_t w = 0; w < kPlaceWords; ++w)
     unseen.emplace_back(WordId(kVocabulary + w), 1.0f / kPlaceWords);
   append(memory, idOf(64), unseen);
-  EXPECT_TRUE(detector.match({&memory, idOf(64)}).empty());
+  EXPECT_TRUE(detect(detector, memory, idOf(64)).empty());
   EXPECT_EQ(detector.lastIteration().score_std, 0.0);
   const std::map<SampleId, double>& after = detector.posterior();
   EXPECT_LT(after.at(peak), before.at(peak));
@@ -321,15 +338,14 @@ TEST(BayesLoopDetector, ThePredictionIsTheDocumentedTransitionModel) {
   append(memory, b, {{WordId(2), 1.0f}});
   append(memory, c, {{WordId(3), 1.0f}});
   append(memory, x, {{WordId(99), 1.0f}});  // shares nothing: no spread, prediction only
-  const MemoryLoopDetectionInput input{&memory, x};
 
-  EXPECT_TRUE(detector.match(input).empty());
+  EXPECT_TRUE(detect(detector, memory, x).empty());
   // From P = {v: 1}: v keeps 0.9 and gives 0.1 / 3 to each location.
   EXPECT_NEAR(detector.lastIteration().virtual_probability, 0.9, 1e-12);
   for (const SampleId id : {a, b, c})
     EXPECT_NEAR(detector.posterior().at(id), 0.1 / 3, 1e-12);
 
-  EXPECT_TRUE(detector.match(input).empty());
+  EXPECT_TRUE(detect(detector, memory, x).empty());
   // v: 0.9 * 0.9 + 0.1 * 0.1; A: 0.9 * 0.1 / 3 + (0.6 + 0.225) / 30; B: 0.03 + (0.3 + 0.45 + 0.3) / 30.
   EXPECT_NEAR(detector.lastIteration().virtual_probability, 0.82, 1e-12);
   EXPECT_NEAR(detector.posterior().at(a), 0.0575, 1e-12);
@@ -346,12 +362,12 @@ std::map<SampleId, double> sharesOf(SampleId centre, const std::vector<SampleId>
   WorkingMemory memory;
   memory.locations[centre] = location(centre, {{WordId(1), 1.0f}});
   memory.locations[x] = location(x, {{WordId(99), 1.0f}});  // shares nothing: prediction only
-  detector.match({&memory, x});
+  detect(detector, memory, x);
   for (std::size_t i = 0; i < chain.size(); ++i) {
     memory.locations[chain[i]] = location(chain[i], {{WordId(2 + i), 1.0f}});
     if (i > 0) memory.links.push_back(link(chain[i - 1], chain[i]));
   }
-  detector.match({&memory, x});
+  detect(detector, memory, x);
   EXPECT_NEAR(detector.lastIteration().virtual_probability, 0.9 * 0.9 + 0.1 * 0.1, 1e-12);
   std::map<SampleId, double> shares;
   for (const auto& [id, p] : detector.posterior())
@@ -394,7 +410,7 @@ TEST(BayesLoopDetector, TheLikelihoodIsRtabmapsNormalisationByMeanAndDeviation) 
   memory.locations[b] = location(b, {{WordId(4), 1.0f}});
   memory.locations[c] = location(c, {{WordId(5), 1.0f}});
   memory.locations[x] = location(x, {{WordId(1), 0.5f}, {WordId(2), 0.5f}});
-  detector.match({&memory, x});
+  detect(detector, memory, x);
 
   const double mean = 0.5 / 3;
   const double sigma = std::sqrt((std::pow(0.5 - mean, 2) + 2 * mean * mean) / 3);
@@ -423,16 +439,16 @@ TEST(BayesLoopDetector, AnAcceptedLoopKeepsThePosteriorUnlessAskedToReset) {
   WorkingMemory memory;
   for (std::size_t i = 0; i < 60; ++i) {
     append(memory, idOf(i), appearance.nextPlace());
-    keep.match({&memory, idOf(i)});
-    reset.match({&memory, idOf(i)});
+    detect(keep, memory, idOf(i));
+    detect(reset, memory, idOf(i));
   }
   Revisit revisit{memory, appearance, 60};
   std::size_t place = 20;
   std::optional<C6SampleSample> found;
   for (; place < 30 && !found; ++place) {
     const SampleId current = revisit(place);
-    const auto kept = keep.match({&memory, current});
-    const auto reset_too = reset.match({&memory, current});
+    const auto kept = detect(keep, memory, current);
+    const auto reset_too = detect(reset, memory, current);
     ASSERT_EQ(kept.size(), reset_too.size());
     if (!kept.empty()) found = kept.items[0];
   }
@@ -440,17 +456,17 @@ TEST(BayesLoopDetector, AnAcceptedLoopKeepsThePosteriorUnlessAskedToReset) {
 
   // Verification rejected that hypothesis: no link, so the next frame's filters are still the same.
   const SampleId accepted = revisit(place++);
-  keep.match({&memory, accepted});
-  reset.match({&memory, accepted});
+  detect(keep, memory, accepted);
+  detect(reset, memory, accepted);
   EXPECT_EQ(keep.posterior(), reset.posterior());
 
   // It accepted this frame's hypothesis: the loop link from it is in working memory at the next call.
   memory.links.push_back(link(accepted, keep.lastIteration().highest, MemoryLink::Kind::kLoopConstraint));
   const SampleId next = revisit(place);
-  const auto kept = keep.match({&memory, next});
-  reset.match({&memory, next});
+  const auto kept = detect(keep, memory, next);
+  detect(reset, memory, next);
   BayesLoopDetector fresh(BayesLoopDetector::Options{});
-  fresh.match({&memory, next});
+  detect(fresh, memory, next);
   EXPECT_EQ(reset.posterior(), fresh.posterior());
   EXPECT_EQ(reset.lastIteration().virtual_probability, fresh.lastIteration().virtual_probability);
   // Kept, the mass flows along the revisited path and the next place is a hypothesis at once.
@@ -459,16 +475,42 @@ TEST(BayesLoopDetector, AnAcceptedLoopKeepsThePosteriorUnlessAskedToReset) {
   EXPECT_LT(keep.lastIteration().virtual_probability, reset.lastIteration().virtual_probability);
 }
 
-TEST(BayesLoopDetector, RejectsAMissingMemoryOrCurrentLocation) {
+TEST(BayesLoopDetector, RejectsAMissingMemoryCurrentLocationOrPlaceIndex) {
   BayesLoopDetector detector(BayesLoopDetector::Options{});
   WorkingMemory memory;
   append(memory, SampleId(1), {{WordId(1), 1.0f}});
   EXPECT_THROW(detector.match({nullptr, SampleId(1)}), std::invalid_argument);
-  EXPECT_THROW(detector.match({&memory, SampleId(2)}), std::invalid_argument);
-  EXPECT_TRUE(detector.match({&memory, SampleId(1)}).empty());
+  EXPECT_THROW(detector.match({&memory, SampleId(1)}), std::invalid_argument);  // no index, no C3 lookup
+  EXPECT_THROW(detect(detector, memory, SampleId(2)), std::invalid_argument);
+  EXPECT_TRUE(detect(detector, memory, SampleId(1)).empty());
   EXPECT_EQ(detector.lastIteration().candidates, 0u);
   EXPECT_EQ(detector.lastIteration().virtual_probability, 1.0);
   EXPECT_FALSE(detector.lastIteration().highest.valid());
+}
+
+// The likelihood's scores come through C3 (the shared words only) yet are bowScore against every location:
+// the same figures as scoring each bag in full.
+TEST(BayesLoopDetector, ScoresThroughTheSharedWordsEqualTheFullL1Scores) {
+  Appearance appearance(7);
+  WorkingMemory memory;
+  std::vector<BowVector> bags;
+  for (int i = 0; i < 30; ++i) {
+    bags.push_back(appearance.nextPlace());
+    append(memory, idOf(i), bags.back());
+  }
+  const BowVector revisit = appearance.revisit(12);
+  append(memory, idOf(30), revisit);
+  BayesLoopDetector detector(BayesLoopDetector::Options{.recent_excluded = 0});
+  detect(detector, memory, idOf(30));
+  double mean = 0;
+  for (const BowVector& bag : bags)
+    mean += bowScore(revisit, bag);
+  mean /= double(bags.size());
+  double variance = 0;
+  for (const BowVector& bag : bags)
+    variance += (bowScore(revisit, bag) - mean) * (bowScore(revisit, bag) - mean);
+  EXPECT_DOUBLE_EQ(detector.lastIteration().score_mean, mean);
+  EXPECT_DOUBLE_EQ(detector.lastIteration().score_std, std::sqrt(variance / double(bags.size())));
 }
 
 TEST(BayesLoopDetector, ParametersAreReadAndBadValuesRejectedNamingTheKey) {

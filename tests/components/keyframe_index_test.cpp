@@ -62,6 +62,25 @@ TEST(KeyframeIndex, ErasingAndReplacingUpdateThePostingsAndKeepOldVersions) {
       << "a reader's version never changes";
 }
 
+// Replacing a bag by one of partly the same words (as new weights after an idf change): the postings of
+// the words it keeps are left as they are (the same list objects), those it drops or gains change.
+TEST(KeyframeIndex, ReplacingABagEditsOnlyThePostingsOfWordsThatChanged) {
+  KeyframeIndexStore database;
+  database.apply({{}, {{SampleId(1), bowOf({3, 7, 9})}, {SampleId(2), bowOf({7})}}});
+  const auto before = database.snapshot();
+  BowVector reweighted = bowOf({3, 7, 12});
+  reweighted[0].second = 0.5f;
+  database.apply({{}, {{SampleId(1), reweighted}}});
+  const auto after = database.snapshot();
+  EXPECT_EQ(after->value.postings.get(WordId(3)), before->value.postings.get(WordId(3)));
+  EXPECT_EQ(after->value.postings.get(WordId(7)), before->value.postings.get(WordId(7)));
+  EXPECT_EQ(after->value.postings.find(WordId(9)), nullptr);
+  ASSERT_NE(after->value.postings.find(WordId(12)), nullptr);
+  EXPECT_EQ(*after->value.postings.find(WordId(12)), std::vector<SampleId>{SampleId(1)});
+  EXPECT_EQ(*after->value.postings.find(WordId(7)), (std::vector<SampleId>{SampleId(1), SampleId(2)}));
+  EXPECT_EQ(after->value.documents.find(SampleId(1))->front().second, 0.5f);
+}
+
 TEST(KeyframeIndex, AQueryWithoutIndexOrWordsIsRejected) {
   InvertedIndexLookup lookup;
   KeyframeIndexStore database;
