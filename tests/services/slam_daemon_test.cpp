@@ -162,6 +162,17 @@ struct Camera {
   fdds::DataWriter* stereo = nullptr;
 };
 
+// A daemon on this test's domain with one of bringup/config's files, status every 200 ms, started.
+std::unique_ptr<SlamDaemon> startedDaemon(const std::string& config) {
+  DaemonOptions options;
+  options.config = std::string(MODSLAM_SOURCE_DIR) + "/bringup/config/" + config;
+  options.participant.domain = testDomain();
+  options.status_period = 200ms;
+  auto daemon = std::make_unique<SlamDaemon>(options, builtinComponents());
+  daemon->start();
+  return daemon;
+}
+
 bool hasPose(const std::vector<msg::PoseEstimate>& poses, std::uint64_t frame_number,
              std::size_t occurrence) {
   std::size_t seen = 0;
@@ -365,12 +376,7 @@ TEST(SlamDaemon, TheRtabmapCompositionPublishesOdometryBesideEveryPose) {
   constexpr std::size_t kOdometryFrames = 30;
   const auto dataset = openDataset(testing::cachedSyntheticSequence("loop", 600, false, 1.0, int(kFrames)));
   const auto& camera_model = std::get<RgbdCamera>(dataset->calibration());
-  DaemonOptions options;
-  options.config = std::string(MODSLAM_SOURCE_DIR) + "/bringup/config/synthetic_rgbd_rtabmap.yaml";
-  options.participant.domain = testDomain();
-  options.status_period = 200ms;
-  auto daemon = std::make_unique<SlamDaemon>(options, builtinComponents());
-  daemon->start();
+  auto daemon = startedDaemon("synthetic_rgbd_rtabmap.yaml");
   auto observer = std::make_unique<dds::Participant>(participantOptions("test_observer"));
   auto poses = std::make_unique<PoseCollector>(*observer, dds::topics::kPose);
   auto odometry = std::make_unique<OdometryCollector>(*observer, dds::topics::kOdometry);
@@ -436,13 +442,7 @@ TEST(SlamDaemon, AnExternalOdometryTopicDrivesTheExternalOdometryEstimator) {
   // A source of its own odometry frame: the camera's motion with a drift, from identity.
   const std::vector<OdometryMeasurement> source =
       synthetic::simulateDriftingOdometry(dataset->groundTruth(), synthetic::OdometryDrift{});
-  DaemonOptions options;
-  options.config =
-      std::string(MODSLAM_SOURCE_DIR) + "/bringup/config/synthetic_rgbd_rtabmap_external_odometry.yaml";
-  options.participant.domain = testDomain();
-  options.status_period = 200ms;
-  auto daemon = std::make_unique<SlamDaemon>(options, builtinComponents());
-  daemon->start();
+  auto daemon = startedDaemon("synthetic_rgbd_rtabmap_external_odometry.yaml");
   auto observer = std::make_unique<dds::Participant>(participantOptions("test_observer"));
   auto odometry = std::make_unique<OdometryCollector>(*observer, dds::topics::kOdometry);
   auto status = std::make_unique<StatusCollector>(*observer, dds::topics::kStatus);
