@@ -4,7 +4,8 @@ if(MODSLAM_COMPONENT_SOURCES)
   add_library(modslam_components ${MODSLAM_COMPONENT_SOURCES})
   target_link_libraries(modslam_components
     PUBLIC modslam_core opencv_features2d Ceres::ceres
-    PRIVATE modslam_warnings SQLite::SQLite3 opencv_rgbd)
+    PUBLIC SQLite::SQLite3
+    PRIVATE modslam_warnings opencv_rgbd)
 else()
   add_library(modslam_components INTERFACE)
   target_link_libraries(modslam_components INTERFACE modslam_core opencv_features2d Ceres::ceres)

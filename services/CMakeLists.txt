@@ -5,6 +5,8 @@
 # a folder joins its library without editing this file). The links are the real dependencies, PUBLIC when a
 # library's headers include the other's, so a library that is not linked cannot be included by accident:
 #
+#   modslam_maps          maps/: the map file (SavedMap to and from SQLite); the pipeline restores and
+#                         produces SavedMaps, the tools read and write the files.
 #   modslam_pipeline      tracking, mapping, loop_closing, odometry, memory, pipeline: both compositions'
 #                         thread groups. Knows no dataset, file format, report or benchmark.
 #   modslam_reporting     reporting/ (results, reports and counters as JSON): reads the pipeline's results.
@@ -28,9 +30,13 @@ function(modslam_service_library name)
   target_link_libraries(${name} PUBLIC ${ARG_PUBLIC} PRIVATE modslam_warnings ${ARG_PRIVATE})
 endfunction()
 
+modslam_service_library(modslam_maps
+  FOLDERS maps
+  PUBLIC modslam_components)
+
 modslam_service_library(modslam_pipeline
   FOLDERS tracking mapping loop_closing odometry memory pipeline
-  PUBLIC modslam_components)
+  PUBLIC modslam_components modslam_maps)
 
 modslam_service_library(modslam_reporting
   SOURCES reporting/latency_statistics.cpp reporting/pipeline_reports.cpp

@@ -18,6 +18,7 @@
 #include "core/composition/component_registry.hpp"
 #include "core/composition/parameters.hpp"
 #include "core/entities/descriptor.hpp"
+#include "core/serialisation/blob.hpp"
 
 namespace modslam {
 
@@ -46,11 +47,33 @@ struct HierarchicalVocabulary::Tree {
   std::vector<std::uint32_t> node_word;  // word of a leaf node
   std::vector<std::uint32_t> word_nodes;
   std::vector<double> word_weight;
+  std::uint64_t checksum = 0;  // of the nodes (treeChecksum): what a map file records of this vocabulary
 };
 
 namespace {
 
 constexpr std::uint32_t kNoWord = std::numeric_limits<std::uint32_t>::max();
+
+constexpr const char* kContentsFormat = "modslam dbow2_vocabulary 1";
+
+// FNV-1a over every node's parent, leaf flag, descriptor and weight: the same for a tree whatever file format
+// it was read from, different for any other tree.
+std::uint64_t treeChecksum(const std::vector<VocabularyNode>& nodes) {
+  std::uint64_t hash = 1469598103934665603ull;
+  const auto add = [&hash](const void* data, std::size_t size) {
+    for (std::size_t i = 0; i < size; ++i) {
+      hash ^= static_cast<const std::uint8_t*>(data)[i];
+      hash *= 1099511628211ull;
+    }
+  };
+  for (const VocabularyNode& node : nodes) {
+    add(&node.parent, sizeof(node.parent));
+    add(&node.leaf, sizeof(node.leaf));
+    add(node.descriptor.data(), node.descriptor.size());
+    add(&node.weight, sizeof(node.weight));
+  }
+  return hash;
+}
 
 [[noreturn]] void fail(const std::string& source, const std::string& what) {
   throw std::runtime_error("vocabulary " + source + ": " + what);
@@ -352,6 +375,7 @@ HierarchicalVocabulary::HierarchicalVocabulary(LoadedTree&& loaded) {
       tree.word_weight.push_back(nodes[i].weight);
     }
   }
+  tree.checksum = treeChecksum(tree.nodes);
   tree_ = std::make_shared<const Tree>(std::move(tree));
 }
 
@@ -417,6 +441,15 @@ BowVector bag(const Tree& tree, const FeatureSet& with_words) {
   return tfIdfBag(std::move(words), [&](std::uint32_t w) { return double(tree.word_weight[w]); });
 }
 
+// A trained vocabulary is not stored in a map: its source and checksum are, and restore() checks them.
+std::vector<std::uint8_t> referenceContents(const Tree& tree) {
+  BlobWriter blob;
+  blob.putString(kContentsFormat);
+  blob.putString(tree.source);
+  blob.put(tree.checksum);
+  return std::move(blob.bytes());
+}
+
 // The vocabulary never changes, so a version is its tree.
 class TreeVersion : public VocabularyVersion {
  public:
@@ -424,6 +457,7 @@ class TreeVersion : public VocabularyVersion {
   FeatureSet quantise(const FeatureSet& features) const override { return quantiseAll(*tree_, features); }
   BowVector bagOfWords(const FeatureSet& with_words) const override { return bag(*tree_, with_words); }
   std::size_t wordCount() const override { return tree_->word_nodes.size(); }
+  std::vector<std::uint8_t> contents() const override { return referenceContents(*tree_); }
 
  private:
   std::shared_ptr<const Tree> tree_;
@@ -457,6 +491,20 @@ BowVector HierarchicalVocabulary::bagOfWords(const FeatureSet& with_words) const
 std::shared_ptr<const VocabularyVersion> HierarchicalVocabulary::version() {
   if (!version_) version_ = std::make_shared<const TreeVersion>(tree_);
   return version_;
+}
+
+void HierarchicalVocabulary::restore(const std::vector<std::uint8_t>& contents) {
+  BlobReader blob(contents.data(), contents.size(), "dbow2_vocabulary contents");
+  if (const std::string format = blob.getString(); format != kContentsFormat)
+    throw std::runtime_error("dbow2_vocabulary: the map's vocabulary is '" + format +
+                             "', this composition's is the trained vocabulary " + tree_->source);
+  const std::string source = blob.getString();
+  const auto checksum = blob.get<std::uint64_t>();
+  blob.expectEnd();
+  if (checksum != tree_->checksum)
+    throw std::runtime_error("dbow2_vocabulary: the map was made with " + source + " (checksum " +
+                             std::to_string(checksum) + "), this composition's " + tree_->source +
+                             " has other words (checksum " + std::to_string(tree_->checksum) + ")");
 }
 
 std::size_t HierarchicalVocabulary::wordCount() const {

@@ -82,6 +82,8 @@ class HierarchicalVocabulary : public VisualVocabulary {
   // Throws std::invalid_argument for a word id outside the vocabulary.
   BowVector bagOfWords(const FeatureSet& with_words) const override;
   std::shared_ptr<const VocabularyVersion> version() override;
+  // Checks that the contents name a tree with this one's words (its checksum); nothing to load.
+  void restore(const std::vector<std::uint8_t>& contents) override;
   std::size_t wordCount() const override;
   std::string description() const override;
 

@@ -8,6 +8,7 @@
 #include "core/composition/component_registry.hpp"
 #include "core/composition/parameters.hpp"
 #include "core/entities/descriptor.hpp"
+#include "core/serialisation/blob.hpp"
 
 namespace modslam {
 
@@ -218,6 +219,32 @@ BowVector bag(const Words& vocabulary, const FeatureSet& with_words) {
   });
 }
 
+constexpr const char* kContentsFormat = "modslam incremental_vocabulary 1";
+
+// The words and their index as bytes (restore() reads them back): the kind, the document frequencies and
+// every node as it is, so that a restored vocabulary quantises, learns and splits exactly as this one would.
+std::vector<std::uint8_t> serialise(const Words& words) {
+  BlobWriter blob(64 + words.document_frequency.size() * 4 + words.live_words * (words.bytes + 8));
+  blob.putString(kContentsFormat);
+  blob.put(static_cast<std::uint8_t>(words.kind.has_value()));
+  if (words.kind) {
+    blob.putString(words.kind->name);
+    blob.put(static_cast<std::int32_t>(words.kind->bits));
+    blob.put(static_cast<std::int32_t>(words.kind->metric));
+  }
+  blob.put(static_cast<std::int32_t>(words.new_word_bits));
+  blob.put(words.documents);
+  blob.putVector(words.document_frequency);
+  blob.put(static_cast<std::uint64_t>(words.nodes.size()));
+  for (const auto& node : words.nodes) {
+    blob.putVector(node->centroid);
+    blob.putVector(node->children);
+    blob.putVector(node->words);
+    blob.putVector(node->descriptors);
+  }
+  return std::move(blob.bytes());
+}
+
 // An immutable copy of the words at one time: shares the index nodes, owns the document frequencies.
 class IncrementalVersion : public VocabularyVersion {
  public:
@@ -227,6 +254,7 @@ class IncrementalVersion : public VocabularyVersion {
   }
   BowVector bagOfWords(const FeatureSet& with_words) const override { return bag(words_, with_words); }
   std::size_t wordCount() const override { return words_.live_words; }
+  std::vector<std::uint8_t> contents() const override { return serialise(words_); }
 
  private:
   const Words words_;
@@ -456,6 +484,65 @@ std::shared_ptr<const VocabularyVersion> IncrementalVocabulary::version() {
     std::fill(owned_.begin(), owned_.end(), nullptr);
   }
   return published_;
+}
+
+void IncrementalVocabulary::restore(const std::vector<std::uint8_t>& contents) {
+  if (words_->documents > 0 || words_->live_words > 0)
+    throw std::logic_error("incremental_vocabulary: restore() into a vocabulary that has learnt already");
+  BlobReader blob(contents.data(), contents.size(), "incremental_vocabulary contents");
+  if (const std::string format = blob.getString(); format != kContentsFormat)
+    throw std::runtime_error("incremental_vocabulary: the saved vocabulary is '" + format +
+                             "', not an incremental vocabulary of this build ('" + kContentsFormat + "')");
+  auto words = std::make_unique<Words>();
+  if (blob.get<std::uint8_t>()) {
+    DescriptorKind kind;
+    kind.name = blob.getString();
+    kind.bits = blob.get<std::int32_t>();
+    kind.metric = static_cast<DescriptorMetric>(blob.get<std::int32_t>());
+    words->kind = kind;
+    words->bytes = kind.bytes();
+  }
+  words->new_word_bits = blob.get<std::int32_t>();
+  words->documents = blob.get<std::uint64_t>();
+  words->document_frequency = blob.getVector<std::uint32_t>();
+  const auto node_count = blob.get<std::uint64_t>();
+  if (node_count == 0 || node_count > contents.size())
+    throw std::runtime_error("incremental_vocabulary: the saved vocabulary has " +
+                             std::to_string(node_count) + " index nodes");
+  words->nodes.clear();
+  std::vector<std::uint32_t> leaf_of(words->document_frequency.size(), kNone);
+  for (std::uint64_t n = 0; n < node_count; ++n) {
+    auto node = std::make_shared<Node>();
+    node->centroid = blob.getVector<std::uint8_t>();
+    node->children = blob.getVector<std::uint32_t>();
+    node->words = blob.getVector<std::uint32_t>();
+    node->descriptors = blob.getVector<std::uint8_t>();
+    const bool consistent = node->descriptors.size() == node->words.size() * std::size_t(words->bytes) &&
+                            (node->centroid.empty() || node->centroid.size() == std::size_t(words->bytes)) &&
+                            std::all_of(node->children.begin(), node->children.end(),
+                                        [&](std::uint32_t c) { return c < node_count; });
+    if (!consistent)
+      throw std::runtime_error("incremental_vocabulary: saved index node " + std::to_string(n) +
+                               " is corrupt");
+    for (const std::uint32_t w : node->words) {
+      if (w >= leaf_of.size() || words->document_frequency[w] == 0)
+        throw std::runtime_error("incremental_vocabulary: saved index node " + std::to_string(n) +
+                                 " holds word " + std::to_string(w) + ", which has no document");
+      leaf_of[w] = static_cast<std::uint32_t>(n);
+      ++words->live_words;
+    }
+    words->nodes.push_back(std::move(node));
+  }
+  blob.expectEnd();
+  if (words->kind && words->new_word_bits != distanceInBits(options_.new_word_distance, *words->kind))
+    throw std::runtime_error(
+        "incremental_vocabulary: the saved vocabulary made words at " + std::to_string(words->new_word_bits) +
+        " bits, this composition's new_word_distance " + std::to_string(options_.new_word_distance) +
+        " gives " + std::to_string(distanceInBits(options_.new_word_distance, *words->kind)));
+  words_ = std::move(words);
+  leaf_of_ = std::move(leaf_of);
+  owned_.assign(words_->nodes.size(), nullptr);  // shared with nothing yet, but copying on write is harmless
+  published_.reset();
 }
 
 double IncrementalVocabulary::idf(WordId word) const {

@@ -114,6 +114,9 @@ class IncrementalVocabulary : public VisualVocabulary {
   // Throws std::invalid_argument for a (valid) word id the vocabulary does not have.
   BowVector bagOfWords(const FeatureSet& with_words) const override;
   std::shared_ptr<const VocabularyVersion> version() override;
+  // A version's contents(); throws std::runtime_error for contents of another vocabulary or format, or made
+  // with another new_word_distance, std::logic_error once this vocabulary has learnt.
+  void restore(const std::vector<std::uint8_t>& contents) override;
   std::size_t wordCount() const override;
   std::string description() const override;
 

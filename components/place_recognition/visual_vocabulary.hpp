@@ -30,6 +30,9 @@ class VocabularyVersion {
   virtual FeatureSet quantise(const FeatureSet& features) const = 0;
   virtual BowVector bagOfWords(const FeatureSet& with_words) const = 0;
   virtual std::size_t wordCount() const = 0;
+  // What VisualVocabulary::restore() needs to be this version again, for a map file: an incremental
+  // vocabulary's words with their document frequencies and index, a trained one's file and checksum.
+  virtual std::vector<std::uint8_t> contents() const = 0;
 };
 
 class VisualVocabulary : public FComponent<FeatureSet> {
@@ -60,6 +63,10 @@ class VisualVocabulary : public FComponent<FeatureSet> {
   // The words as they are now, for other threads to read (see above). Cheap when nothing was learnt since
   // the previous call (the same version again).
   virtual std::shared_ptr<const VocabularyVersion> version() = 0;
+
+  // Becomes the vocabulary a VocabularyVersion::contents() describes (a loaded map's), before it learns
+  // anything; throws std::runtime_error saying why contents of another kind, format or file are refused.
+  virtual void restore(const std::vector<std::uint8_t>& contents) = 0;
 
   virtual std::size_t wordCount() const = 0;
   virtual std::string description() const = 0;  // for logs: kind, size, source file

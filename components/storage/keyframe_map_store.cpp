@@ -646,6 +646,11 @@ void KeyframeMapStore::apply(const MapChange& change) {
   snapshots_.publish(std::move(next));
 }
 
+void KeyframeMapStore::restore(KeyframeMap map) {
+  snapshots_.publish(std::move(map));
+  snapshots_.releaseWriter();
+}
+
 void KeyframeMapStore::registerWith(ComponentRegistry& registry) {
   registry.add<KeyframeMapStorage, KeyframeMapStore>(
       "keyframe_map_store", "versioned keyframe/map-point store with covisibility graph and spanning tree");

@@ -28,7 +28,12 @@ namespace modslam {
 // apply() and snapshot(); the interface of its own is what the composition's `mapping.store` slot is
 // created as, so the registry offers only stores that keep this map's semantics (the ones listed above),
 // not any DS component over MapChange.
-class KeyframeMapStorage : public DSComponent<MapChange, Versioned<KeyframeMap>> {};
+class KeyframeMapStorage : public DSComponent<MapChange, Versioned<KeyframeMap>> {
+ public:
+  // Makes `map` (a loaded map file's) the next version, before the writer thread starts; that thread then
+  // becomes the writer as it would for an empty store.
+  virtual void restore(KeyframeMap map) = 0;
+};
 
 class KeyframeMapStore : public KeyframeMapStorage {
  public:
@@ -40,6 +45,7 @@ class KeyframeMapStore : public KeyframeMapStorage {
 
   void apply(const MapChange& change) override;
   std::shared_ptr<const Versioned<KeyframeMap>> snapshot() const override { return snapshots_.latest(); }
+  void restore(KeyframeMap map) override;
 
   static void registerWith(ComponentRegistry& registry);
 

@@ -139,7 +139,8 @@ TrajectoryEvaluation evaluateTrajectory(const Trajectory& gt, const Trajectory& 
     est_positions.push_back(est[p.est_index].T_world_camera.translation());
     gt_positions.push_back(gt[p.gt_index].T_world_camera.translation());
   }
-  result.alignment = alignUmeyama(est_positions, gt_positions, options.align_sim3);
+  result.alignment = options.fixed_alignment ? *options.fixed_alignment
+                                             : alignUmeyama(est_positions, gt_positions, options.align_sim3);
 
   std::vector<double> ate;
   ate.reserve(pairs.size());
@@ -204,6 +205,12 @@ nlohmann::json toJson(const TrajectoryEvaluation& evaluation) {
       {"quaternion_xyzw", {q.x(), q.y(), q.z(), q.w()}},
   };
   return j;
+}
+
+Alignment alignmentOf(const Trajectory& gt, const Trajectory& est, const EvaluationOptions& options) {
+  EvaluationOptions fitted = options;
+  fitted.fixed_alignment.reset();
+  return evaluateTrajectory(gt, est, fitted).alignment;
 }
 
 }  // namespace modslam

@@ -25,6 +25,7 @@
 #pragma once
 
 #include <cstddef>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -40,6 +41,9 @@ struct EvaluationOptions {
   double max_time_difference = 0.02;  // seconds; association and RPE ground-truth lookup
   double rpe_delta_seconds = 1.0;
   bool align_sim3 = false;  // monocular estimates only; RGB-D and stereo are evaluated rigidly
+  // Evaluate in this alignment instead of fitting one: a later session in a loaded map is measured in the
+  // map's frame, which the first session's alignment to the ground truth fixed (alignmentOf()).
+  std::optional<Alignment> fixed_alignment;
 };
 
 // Summary of a set of errors, with numpy's conventions: population std, median of an even count is the mean
@@ -101,5 +105,8 @@ TrajectoryEvaluation evaluateTrajectory(const Trajectory& gt, const Trajectory& 
 // Summary figures under flat keys (ate_rmse_m, rpe_trans_rmse_m, rpe_rot_rmse_deg, matched_poses, ...) plus
 // the alignment; per-pair errors are left out to keep it small. Figures of an empty error set are null.
 nlohmann::json toJson(const TrajectoryEvaluation& evaluation);
+
+// The alignment evaluateTrajectory() fits between `est` and `gt` (for EvaluationOptions::fixed_alignment).
+Alignment alignmentOf(const Trajectory& gt, const Trajectory& est, const EvaluationOptions& options);
 
 }  // namespace modslam

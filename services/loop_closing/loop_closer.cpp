@@ -101,6 +101,34 @@ LoopCloser::LoopCloser(LoopClosingSlots slots, LoopClosingSettings settings, Map
         PlaceRecognitionVersion{slots_.vocabulary->version(), slots_.database->snapshot()});
 }
 
+void LoopCloser::restore(const SavedMap& saved) {
+  if (!saved.vocabulary.empty()) slots_.vocabulary->restore(saved.vocabulary);
+  std::unordered_map<SampleId, const BowVector*> bags;
+  for (const auto& [id, bow] : saved.keyframe_bags)
+    bags.emplace(id, &bow);
+  KeyframeIndexChange change;
+  saved.map.keyframes.forEach([&](const std::shared_ptr<const Keyframe>& keyframe) {
+    const SampleId id = keyframe->sample.id;
+    if (const auto bag = bags.find(id); bag != bags.end())
+      change.added.emplace_back(id, *bag->second);
+    else if (keyframe->sample.features)
+      change.added.emplace_back(
+          id, slots_.vocabulary->bagOfWords(slots_.vocabulary->learn(*keyframe->sample.features)));
+  });
+  slots_.database->apply(change);
+  {
+    std::lock_guard lock(reports_mutex_);
+    loop_constraints_ = saved.loop_edges;
+  }
+  if (!saved.loop_edges.empty()) last_loop_ = saved.loop_edges.back().from;
+  publishPlaceRecognition();
+}
+
+std::vector<C6SampleSample> LoopCloser::loopEdges() const {
+  std::lock_guard lock(reports_mutex_);
+  return loop_constraints_;
+}
+
 void LoopCloser::publishPlaceRecognition() {
   slots_.published->publish(
       PlaceRecognitionVersion{slots_.vocabulary->version(), slots_.database->snapshot()});
@@ -305,7 +333,10 @@ bool LoopCloser::close(const KeyframeMap& map, const C6SampleSample& constraint,
     change.keyframe_poses.push_back({k, pose});
   for (const auto& [l, position] : estimate.landmark_positions)
     if (!replaced.count(l)) change.landmark_positions.push_back({l, position});
-  loop_constraints_.push_back(constraint);
+  {
+    std::lock_guard lock(reports_mutex_);
+    loop_constraints_.push_back(constraint);
+  }
   last_loop_ = constraint.from;
   if (slots_.global_bundle_adjuster) global_adjustment_epoch_ = map.correction_epoch + 1;
   submit_correction_(std::move(change));

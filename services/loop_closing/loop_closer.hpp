@@ -30,6 +30,7 @@
 #include "core/composition/component_registry.hpp"
 #include "core/composition/composition.hpp"
 #include "services/mapping/local_mapper.hpp"
+#include "services/maps/map_file.hpp"
 
 namespace modslam {
 
@@ -114,6 +115,14 @@ class LoopCloser {
              std::shared_ptr<const KeyframeMapStorage> store,
              std::function<void(MapChange)> submit_correction);
 
+  // Continues a loaded map's place recognition, before the closer's thread starts: the vocabulary restored
+  // from the map's contents, the database given each keyframe's bag of words (computed now for one the file
+  // has none of), the loop edges kept for later essential graphs. Throws std::runtime_error when the
+  // vocabulary refuses the map's (another kind, another trained file).
+  void restore(const SavedMap& saved);
+  // Every loop the map has closed, oldest first; safe from any thread.
+  std::vector<C6SampleSample> loopEdges() const;
+
   // One keyframe the mapping group has processed. Returns true when it closed a loop.
   bool process(SampleId keyframe);
 
@@ -149,7 +158,9 @@ class LoopCloser {
   std::shared_ptr<const Versioned<KeyframeMap>>
       last_seen_;  // to erase keyframes culled since from the database
   std::optional<SampleId> last_loop_;
-  std::vector<C6SampleSample> loop_constraints_;  // every accepted loop, kept in later essential graphs
+  // Every accepted loop, kept in later essential graphs; written by the closer's thread under
+  // reports_mutex_, read by others under it (loopEdges()).
+  std::vector<C6SampleSample> loop_constraints_;
   std::optional<std::uint64_t> global_adjustment_epoch_;  // correction epoch a due global BA waits for
   std::atomic<bool> interrupt_{false};
   std::atomic<std::uint64_t> implausible_loops_{0};

@@ -134,6 +134,8 @@ DatasetRunResult runOnDataset(const Dataset& dataset, Composition& composition,
   overrides.result_policy = OverflowPolicy::kBlock;
   overrides.long_term_memory_file = options.long_term_memory_file;
   overrides.external_odometry = options.external_odometry;
+  overrides.map = options.map;
+  overrides.localization = options.localization;
   const std::unique_ptr<SlamSystem> system = makeSlamSystem(composition, registry, calibration, overrides);
   SlamSystem& pipeline = *system;
   composition.finish();
@@ -196,6 +198,18 @@ DatasetRunResult runOnDataset(const Dataset& dataset, Composition& composition,
   feeding_done = true;
   collector.join();
   if (failure) std::rethrow_exception(failure);
+  if (!options.save_map_file.empty()) {
+    try {
+      const auto saved = pipeline.saveableMap();
+      if (!saved)
+        throw std::runtime_error("the " + composition.name() +
+                                 " composition cannot save its map to a map file");
+      run.map_saved = saveMap(*saved, options.save_map_file);
+    } catch (const std::exception& e) {
+      run.map_save_error = e.what();
+      log::get("dataset")->error("map not saved: {}", run.map_save_error);
+    }
+  }
   run.wall_seconds = std::chrono::duration<double>(SteadyClock::now() - start).count();
   if (first_stamp) run.recorded_seconds = *last_stamp - *first_stamp;
   for (const double late_ms : schedule.latenessMs())
@@ -232,6 +246,10 @@ nlohmann::json timingsJson(const DatasetRunResult& run) {
       timings[total] = memory[total];
     timings["memory"] = std::move(memory);
   }
+  if (run.map_saved)
+    timings["map_file"] = {{"bytes", run.map_saved->bytes}, {"write_ms", run.map_saved->write_ms}};
+  else if (!run.map_save_error.empty())
+    timings["map_file"] = {{"error", run.map_save_error}};
   for (const UnreadableFrame& frame : run.skipped)
     timings["skipped"].push_back(unreadableJson(frame));
   if (run.stopped_at) timings["stopped_at"] = unreadableJson(*run.stopped_at);

@@ -68,6 +68,11 @@ struct DatasetRunOptions {
   // The recorded external odometry the RTAB-Map-style composition's `external_odometry` estimator reads
   // (modslam_run: --odometry FILE or the dataset's odometry.txt), complete and closed; null: none.
   std::shared_ptr<const OdometryStream> external_odometry;
+  // A map to continue (modslam_run --map), localisation only (--localization), and where to save the map
+  // when the run ends (--save-map; empty: not saved).
+  std::shared_ptr<const SavedMap> map;
+  bool localization = false;
+  std::filesystem::path save_map_file;
   // Lets a test replace frame i (e.g. a black frame) before it is submitted.
   std::function<void(std::size_t index, SensorFrame& frame)> modify_frame;
 };
@@ -112,6 +117,9 @@ struct DatasetRunResult {
   double behind_seconds = 0;
   double recorded_seconds = 0;  // stamp span of the submitted frames
   double wall_seconds = 0;
+  // With DatasetRunOptions::save_map_file: the file written, or why it was not (the run's results stand).
+  std::optional<MapFileWrite> map_saved;
+  std::string map_save_error;
 };
 
 DatasetRunResult runOnDataset(const Dataset& dataset, Composition& composition,

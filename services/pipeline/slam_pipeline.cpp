@@ -39,7 +39,8 @@ PlaceRecognition placeRecognition(Composition& composition, const ComponentRegis
 }  // namespace
 
 SlamPipeline::Configuration SlamPipeline::configure(Composition& composition,
-                                                    const PipelineOverrides& overrides) {
+                                                    const PipelineOverrides& overrides,
+                                                    const DescriptorKind& descriptors) {
   Parameters p = composition.settings("tracking");
   Configuration c;
   const auto positive = [](const int& v) { return v > 0; };
@@ -67,6 +68,11 @@ SlamPipeline::Configuration SlamPipeline::configure(Composition& composition,
   if (overrides.input_policy) o.input_policy = *overrides.input_policy;
   if (overrides.result_policy) o.result_policy = *overrides.result_policy;
   c.sequential = overrides.sequential;
+  c.descriptors = descriptors;
+  if (composition.hasSlot("loop_closing", "vocabulary"))
+    c.vocabulary_component = composition.slot("loop_closing", "vocabulary").component;
+  c.map = overrides.map;
+  c.localization = overrides.localization;
   return c;
 }
 
@@ -79,7 +85,7 @@ SlamPipeline::SlamPipeline(Composition& composition, const ComponentRegistry& re
                            const CameraCalibration& calibration, const PipelineOverrides& overrides,
                            const DescriptorKind& descriptors)
     : SlamPipeline(
-          composition, registry, calibration, configure(composition, overrides),
+          composition, registry, calibration, configure(composition, overrides, descriptors),
           MappingSlots::fromComposition(composition, registry, descriptors, overrides.insertion_only_mapping),
           loopClosingSlots(composition, registry, descriptors, overrides)) {}
 
@@ -87,6 +93,8 @@ SlamPipeline::SlamPipeline(Composition& composition, const ComponentRegistry& re
                            const CameraCalibration& calibration, const Configuration& c,
                            MappingSlots mapping_slots, std::optional<LoopClosingSlots> loop_slots)
     : sequential_(c.sequential),
+      descriptors_(c.descriptors),
+      vocabulary_component_(c.vocabulary_component),
       mapping_priority_(c.mapping.thread_priority),
       loop_closing_priority_(c.loop_closing.thread_priority),
       store_(mapping_slots.store),
@@ -106,6 +114,68 @@ SlamPipeline::SlamPipeline(Composition& composition, const ComponentRegistry& re
         std::move(*loop_slots), c.loop_closing,
         MappingCamera{tracker_->camera(), tracker_->bf(), tracker_->baseline()}, store_,
         [this](MapChange correction) { keyframes_.push(std::move(correction)); });
+  if (c.map) restore(*c.map, c);
+  tracker_->setLocalization(c.localization);
+}
+
+void SlamPipeline::restore(const SavedMap& saved, const Configuration& c) {
+  const MapCamera camera{tracker_->camera().width(),
+                         tracker_->camera().height(),
+                         tracker_->camera().fx(),
+                         tracker_->camera().fy(),
+                         tracker_->camera().cx(),
+                         tracker_->camera().cy(),
+                         tracker_->bf()};
+  if (const std::string why = incompatibility(saved, "orbslam2", camera, c.descriptors); !why.empty())
+    throw ConfigError("the map cannot be loaded: " + why);
+  if (!saved.vocabulary_component.empty() && saved.vocabulary_component != c.vocabulary_component)
+    throw ConfigError("the map cannot be loaded: its vocabulary is " + saved.vocabulary_component +
+                      ", this composition's loop_closing.vocabulary is " +
+                      (c.vocabulary_component.empty() ? std::string("none") : c.vocabulary_component));
+  try {
+    if (closer_) closer_->restore(saved);
+  } catch (const std::runtime_error& e) {
+    throw ConfigError(std::string("the map cannot be loaded: ") + e.what());
+  }
+  sample_ids_.continueFrom(saved.next_sample_id);
+  landmark_ids_.continueFrom(saved.next_landmark_id);
+  KeyframeMap map = saved.map;
+  map.corrections.clear();
+  store_->restore(std::move(map));
+  if (!saved.map.keyframes.empty()) tracker_->startInLoadedMap();
+  log::get("pipeline")
+      ->info("map loaded: {} keyframes, {} landmarks, {} loop edges", saved.map.keyframes.size(),
+             saved.map.points.size(), saved.loop_edges.size());
+}
+
+std::shared_ptr<const SavedMap> SlamPipeline::saveableMap() const {
+  auto saved = std::make_shared<SavedMap>();
+  saved->composition = "orbslam2";
+  const PinholeCamera& camera = tracker_->camera();
+  saved->camera = {camera.width(), camera.height(), camera.fx(),   camera.fy(),
+                   camera.cx(),    camera.cy(),     tracker_->bf()};
+  saved->descriptors = descriptors_;
+  // Place recognition first: a keyframe mapped after it has no bag in it, and the loader computes one; the
+  // bags of keyframes culled by then are left out.
+  std::shared_ptr<const Versioned<PlaceRecognitionVersion>> place;
+  if (closer_) {
+    place = closer_->placeRecognitionVersions()->latest();
+    saved->loop_edges = closer_->loopEdges();
+  }
+  saved->next_sample_id = sample_ids_.allocated();
+  saved->next_landmark_id = landmark_ids_.allocated();
+  saved->map = store_->snapshot()->value;
+  saved->map.corrections.clear();
+  if (place) {
+    saved->vocabulary_component = vocabulary_component_;
+    saved->vocabulary = place->value.vocabulary->contents();
+    const KeyframeIndex& index = place->value.index->value;
+    saved->map.keyframes.forEach([&](const std::shared_ptr<const Keyframe>& keyframe) {
+      if (const auto bow = index.documents.get(keyframe->sample.id))
+        saved->keyframe_bags.emplace_back(keyframe->sample.id, *bow);
+    });
+  }
+  return saved;
 }
 
 SlamPipeline::~SlamPipeline() {

@@ -69,6 +69,12 @@ class SlamPipeline : public SlamSystem {
     return tracker_->toCalibratedCamera(T_world_tracked);
   }
   PipelineCounters counters() const override;
+  std::shared_ptr<const SavedMap> saveableMap() const override;
+  bool setLocalization(bool localization) override {
+    tracker_->setLocalization(localization);
+    return true;
+  }
+  bool localization() const override { return tracker_->localization(); }
   // What the mapping group did per keyframe so far.
   std::vector<KeyframeMappingReport> mappingReports() const override { return mapper_->reports(); }
   // What the loop-closing group did so far (empty without a loop_closing section).
@@ -86,8 +92,16 @@ class SlamPipeline : public SlamSystem {
     MappingSettings mapping;
     LoopClosingSettings loop_closing;
     bool sequential = false;
+    DescriptorKind descriptors;        // the extractor's
+    std::string vocabulary_component;  // the loop_closing.vocabulary slot's ("" without one)
+    std::shared_ptr<const SavedMap> map;
+    bool localization = false;
   };
-  static Configuration configure(Composition& composition, const PipelineOverrides& overrides);
+  static Configuration configure(Composition& composition, const PipelineOverrides& overrides,
+                                 const DescriptorKind& descriptors);
+  // The loaded map into the store, the id allocators, loop closing and tracking; throws ConfigError when
+  // the map does not fit this composition.
+  void restore(const SavedMap& saved, const Configuration& configuration);
   // `descriptors`: the tracking extractor's kind, read once for the mapping and loop-closing groups'
   // contract.
   SlamPipeline(Composition& composition, const ComponentRegistry& registry,
@@ -107,6 +121,8 @@ class SlamPipeline : public SlamSystem {
   void map(const MapChange& change);  // the mapping group's step for one batch
 
   const bool sequential_;
+  const DescriptorKind descriptors_;
+  const std::string vocabulary_component_;
   const std::string mapping_priority_, loop_closing_priority_;
   std::shared_ptr<KeyframeMapStorage> store_;
   IdAllocator<SampleId> sample_ids_;

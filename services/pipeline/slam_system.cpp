@@ -84,8 +84,14 @@ std::unique_ptr<SlamSystem> makeSlamSystem(Composition& composition, const Compo
   // A composition file that names none is the first one this project had.
   if (composition.name() == "orbslam2" || composition.name().empty())
     return std::make_unique<SlamPipeline>(composition, registry, calibration, overrides);
-  if (composition.name() == "rtabmap")
+  if (composition.name() == "rtabmap") {
+    // Its long-term memory is a database of its own; the map file does not hold it yet.
+    if (overrides.map || overrides.localization)
+      throw ConfigError(
+          "the rtabmap composition does not load map files or localise only yet (its long-term memory "
+          "database keeps the locations it transferred); use the orbslam2 composition");
     return std::make_unique<RtabmapPipeline>(composition, registry, calibration, overrides);
+  }
   throw ConfigError("unknown composition '" + composition.name() + "' (orbslam2 or rtabmap)");
 }
 

@@ -22,6 +22,7 @@
 #include "core/sensor/odometry_stream.hpp"
 #include "services/loop_closing/loop_closer.hpp"
 #include "services/mapping/local_mapper.hpp"
+#include "services/maps/map_file.hpp"
 #include "services/memory/memory_report.hpp"
 #include "services/tracking/tracking_result.hpp"
 
@@ -43,6 +44,11 @@ struct PipelineOverrides {
   // The external odometry source the RTAB-Map-style composition's `external_odometry` estimator reads
   // (filled by the caller: a whole file offline, a topic live). The ORB-SLAM2-style composition reads none.
   std::shared_ptr<const OdometryStream> external_odometry;
+  // A map to continue (loaded from a map file by the caller): the composition starts with it and relocalises
+  // in it from the first frame. Refused (ConfigError) when it was made by another composition, camera or
+  // descriptor kind, or the composition cannot load maps.
+  std::shared_ptr<const SavedMap> map;
+  bool localization = false;  // start in localisation-only mode (setLocalization)
 };
 
 enum class RejectReason : std::uint8_t {
@@ -107,6 +113,14 @@ class SlamSystem {
   // pose of the camera as calibrated, the frame ground truth is expressed in.
   virtual SE3 toCalibratedCamera(const SE3& T_world_tracked) const = 0;
   virtual PipelineCounters counters() const = 0;
+
+  // The map as a map file holds it, from immutable snapshots (tracking never waits for it), for the caller
+  // to write with saveMap(); from any thread. Null for a composition that cannot save its map.
+  virtual std::shared_ptr<const SavedMap> saveableMap() const { return nullptr; }
+  // Localisation only from the next frame on (true), or mapping again (false); from any thread. False when
+  // the composition has no such mode.
+  virtual bool setLocalization(bool /*localization*/) { return false; }
+  virtual bool localization() const { return false; }
 
   // The groups' reports so far; a composition without such a group reports none.
   virtual std::vector<KeyframeMappingReport> mappingReports() const { return {}; }

@@ -4,6 +4,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -23,7 +24,9 @@ void printTable(const modslam::TrajectoryEvaluation& e, const std::string& gt_pa
             << "estimate        " << est_path << "\n"
             << "matched poses   " << e.matched_poses << " (of gt " << e.gt_poses << ", est " << e.est_poses
             << "; max dt " << std::setprecision(3) << o.max_time_difference << " s)\n";
-  if (o.align_sim3)
+  if (o.fixed_alignment)
+    std::cout << "alignment       fixed (--align-with: another estimate's alignment to the ground truth)\n";
+  else if (o.align_sim3)
     std::cout << "alignment       Sim(3), scale " << std::setprecision(6) << e.alignment.scale << "\n";
   else
     std::cout << "alignment       SE(3) (rotation + translation, no scale)\n";
@@ -83,11 +86,23 @@ int main(int argc, char** argv) {
   app.add_option("--delta", options.rpe_delta_seconds, "RPE interval, seconds")->capture_default_str();
   app.add_flag("--sim3", options.align_sim3, "align with scale (monocular estimates)");
   app.add_option("--errors-csv", csv_path, "write the per-pair ATE errors as CSV to this file");
+  std::string align_with_path;
+  double from_stamp = -std::numeric_limits<double>::infinity();
+  app.add_option(
+      "--align-with", align_with_path,
+      "evaluate in the alignment this other estimate (e.g. the session that made a map) has to the "
+      "ground truth, instead of fitting one: a session in a loaded map is measured in the map's "
+      "frame");
+  app.add_option("--from-stamp", from_stamp, "evaluate only the estimated poses stamped at or after this");
   CLI11_PARSE(app, argc, argv);
 
   try {
     const modslam::Trajectory gt = modslam::readTumTrajectory(gt_path);
-    const modslam::Trajectory est = modslam::readTumTrajectory(est_path);
+    modslam::Trajectory est = modslam::readTumTrajectory(est_path);
+    std::erase_if(est, [&](const modslam::StampedPose& pose) { return pose.stamp < from_stamp; });
+    if (!align_with_path.empty())
+      options.fixed_alignment =
+          modslam::alignmentOf(gt, modslam::readTumTrajectory(align_with_path), options);
     const modslam::TrajectoryEvaluation evaluation = modslam::evaluateTrajectory(gt, est, options);
     printTable(evaluation, gt_path, est_path);
     if (!json_path.empty()) {

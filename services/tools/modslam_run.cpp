@@ -15,6 +15,7 @@
 
 #include "components/component_catalogue.hpp"
 #include "core/logging/log.hpp"
+#include "core/timing/stopwatch.hpp"
 #include "services/datasets/odometry_file.hpp"
 #include "services/evaluation/trajectory_evaluation.hpp"
 #include "services/offline/dataset_runner.hpp"
@@ -137,6 +138,20 @@ void printSummary(const DatasetRunResult& run, const nlohmann::json& timings) {
         loop["essential_graph_ms"].get<double>());
 }
 
+// Where the first pose came (a run starting in a loaded map relocalises first) and what became of the map.
+void printMapOutcome(const DatasetRunResult& run, const std::string& save_map_file) {
+  for (std::size_t i = 0; i < run.results.size(); ++i)
+    if (run.results[i].pose_valid) {
+      std::printf("first pose: frame %zu of the run (%s)\n", i, trackingStateName(run.results[i].state));
+      break;
+    }
+  if (run.map_saved)
+    std::printf("map: saved %s (%.2f MiB) in %.1f ms\n", save_map_file.c_str(),
+                double(run.map_saved->bytes) / (1 << 20), run.map_saved->write_ms);
+  else if (!run.map_save_error.empty())
+    std::fprintf(stderr, "modslam_run: map not saved: %s\n", run.map_save_error.c_str());
+}
+
 // The frames a run stopped at or skipped, on stderr: each names its file.
 void reportUnreadable(const DatasetRunResult& run) {
   for (const UnreadableFrame& frame : run.skipped)
@@ -162,10 +177,10 @@ int main(int argc, char** argv) {
       "By default frames are paced at the dataset's recorded rate, as a live camera delivers them, but none "
       "is dropped: the reader waits when tracking falls behind, so every frame is tracked and mapping and "
       "loop closing get a live camera's time per frame on any machine.");
-  std::string config, dataset_dir, out_dir, calibration_override, long_term_memory, odometry_file,
-      log_level = "info";
+  std::string config, dataset_dir, out_dir, calibration_override, long_term_memory, odometry_file, map_file,
+      save_map_file, log_level = "info";
   bool realtime = false, unpaced = false, sequential = false, insertion_only_mapping = false,
-       no_loop_closing = false, skip_unreadable = false;
+       no_loop_closing = false, skip_unreadable = false, localization = false;
   std::size_t max_frames = 0, first_frame = 0;
   bool list_components = false;
   app.add_option("--config", config, "camera/composition config (bringup/config/*.yaml)");
@@ -180,6 +195,14 @@ int main(int argc, char** argv) {
                  "RTAB-Map-style composition with the external_odometry estimator: the recorded odometry "
                  "(stamp tx ty tz qx qy qz qw [36 covariance values] per line; default the dataset's "
                  "odometry.txt when it has one)");
+  app.add_option("--map", map_file,
+                 "a map file to start from (saved by --save-map or modslamd): the run relocalises in it from "
+                 "the first frame and continues it");
+  app.add_option("--save-map", save_map_file,
+                 "save the map to this map file when the run ends (may be the --map file: it is replaced "
+                 "whole, atomically)");
+  app.add_flag("--localization", localization,
+               "with --map: localisation only; the map is not changed (the file stays byte-identical)");
   auto* realtime_flag = app.add_flag(
       "--realtime", realtime,
       "frames at the recorded rate into the live input queue (drop_oldest), as a live camera: frames "
@@ -249,6 +272,19 @@ int main(int argc, char** argv) {
       stream->close();
       options.external_odometry = std::move(stream);
     }
+    if (localization && map_file.empty()) {
+      std::cerr << "modslam_run: --localization needs --map: there is no map to localise in\n";
+      return 2;
+    }
+    if (!map_file.empty()) {
+      Stopwatch load;
+      options.map = std::make_shared<const SavedMap>(loadMap(map_file));
+      std::printf("map: loaded %s (%zu keyframes, %zu landmarks, %zu loop edges) in %.1f ms%s\n",
+                  map_file.c_str(), options.map->map.keyframes.size(), options.map->map.points.size(),
+                  options.map->loop_edges.size(), load.lapMs(), localization ? "; localisation only" : "");
+    }
+    options.localization = localization;
+    options.save_map_file = save_map_file;
     if (unpaced)
       std::printf(
           "warning: --unpaced feeds frames as fast as tracking takes them: mapping and loop closing may see "
@@ -259,6 +295,7 @@ int main(int argc, char** argv) {
     writeRunOutputs(run, out_dir);
     reportUnreadable(run);
     printSummary(run, timingsJson(run));
+    printMapOutcome(run, save_map_file);
 
     if (!dataset->groundTruth().empty() && run.trajectory.size() >= kMinimumMatchedPoses) {
       // Online: each pose as it was published. Final: re-expressed through the final map (after local BA
@@ -285,7 +322,7 @@ int main(int argc, char** argv) {
       std::cout << "accuracy: too few poses to evaluate (" << run.trajectory.size() << ")\n";
     }
     std::cout << "outputs in " << out_dir << "\n";
-    if (run.stopped_at) return 1;
+    if (run.stopped_at || !run.map_save_error.empty()) return 1;
   } catch (const std::exception& e) {
     std::cerr << "modslam_run: " << e.what() << "\n";
     return 1;

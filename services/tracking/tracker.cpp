@@ -499,6 +499,11 @@ void Tracker::initialise(FrameState& frame, TrackingResult& result) {
   result.inliers = with_depth;
 }
 
+void Tracker::startInLoadedMap() {
+  state_ = TrackingState::kLost;
+  relocalisation_failure_ = "not yet relocalised in the loaded map";
+}
+
 void Tracker::declareLost(TrackingResult& result, const std::string& reason) {
   // Log the transition, not every lost frame, so a long outage does not flood the log.
   if (state_ != TrackingState::kLost)
@@ -606,6 +611,11 @@ TrackingResult Tracker::trackFrame(TracedFrame traced) {
   frame.grid = FeatureGrid(*frame.features, features_.camera().width(), features_.camera().height());
   frame.landmarks.assign(frame.features->size(), LandmarkId());
 
+  if (state_ == TrackingState::kNotInitialised && localization()) {
+    result.state = state_;
+    result.reason = "localisation mode: no map to localise in (load one, or switch to mapping)";
+    return result;
+  }
   if (state_ == TrackingState::kNotInitialised) {
     initialise(frame, result);
     result.state = state_;
@@ -662,7 +672,10 @@ TrackingResult Tracker::trackFrame(TracedFrame traced) {
   state_ = relocalised ? TrackingState::kRelocalised : TrackingState::kOk;
   ++frames_since_keyframe_;
   result.reason.clear();
-  decideKeyframe(frame, result, inliers);
+  if (localization())
+    statistics_.drain();  // the map's statistics are the map's: localising does not change them
+  else
+    decideKeyframe(frame, result, inliers);
   result.trace.stamp(Stage::kKeyframeDecided);
 
   result.state = state_;

@@ -95,6 +95,13 @@ class Tracker {
 
   TrackingResult track(TracedFrame frame);
 
+  // The map store holds a loaded map: the first frame relocalises in it instead of starting a new map.
+  void startInLoadedMap();
+  // Localisation only (any thread, from the next frame on): the map is not changed. Tracking uses the map as
+  // it is, a lost frame relocalises in it, and no keyframe, landmark or statistic is sent to mapping.
+  void setLocalization(bool localization) { localization_.store(localization, std::memory_order_relaxed); }
+  bool localization() const { return localization_.load(std::memory_order_relaxed); }
+
   SE3 toCalibratedCamera(const SE3& T_world_tracked) const {
     return features_.toCalibratedCamera(T_world_tracked);
   }
@@ -167,6 +174,7 @@ class Tracker {
   FrameFeatures features_;
 
   TrackingState state_ = TrackingState::kNotInitialised;
+  std::atomic<bool> localization_{false};
   std::shared_ptr<const Versioned<KeyframeMap>> snapshot_;  // pinned for the current frame
   std::unordered_map<LandmarkId, Landmark> pending_;        // created here, not yet in a map version
   // Keyframes sent to mapping that the pinned snapshot does not hold yet. ORB-SLAM2's tracker sees its new

@@ -31,6 +31,8 @@ class NoWords : public VisualVocabulary,
   BowVector bagOfWords(const FeatureSet&) const override { return {}; }
   std::shared_ptr<const VocabularyVersion> version() override { return shared_from_this(); }
   std::size_t wordCount() const override { return 0; }
+  std::vector<std::uint8_t> contents() const override { return {}; }
+  void restore(const std::vector<std::uint8_t>&) override {}
   std::string description() const override { return "no words (test)"; }
 };
 
