@@ -86,6 +86,7 @@ modslam_service_library(modslam_benchmarking
 
 # One executable per file in tools/: tools/modslam_eval.cpp -> bin/modslam_eval, linking only what it uses.
 set(MODSLAM_TOOL_LIBRARIES_modslam_bench modslam_benchmarking)
+set(MODSLAM_TOOL_LIBRARIES_modslam_ctl modslam_io)
 set(MODSLAM_TOOL_LIBRARIES_modslam_echo modslam_io)
 set(MODSLAM_TOOL_LIBRARIES_modslam_eval modslam_evaluation)
 set(MODSLAM_TOOL_LIBRARIES_modslam_play modslam_io)

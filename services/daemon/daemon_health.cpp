@@ -49,9 +49,11 @@ std::string DaemonHealthCounters::lastReason() const {
 
 FrameRates FrameRateMeter::update(const PipelineCounters& counters, double period_s) {
   FrameRates rates;
+  // Counts that went down belong to a new pipeline (a map loaded, a reset): they count from its start.
+  const auto since = [](std::uint64_t now, std::uint64_t last) { return now >= last ? now - last : now; };
   if (period_s > 0) {
-    rates.input_fps = double(counters.input.pushed - last_input_pushed_) / period_s;
-    rates.tracking_fps = double(counters.results.pushed - last_results_pushed_) / period_s;
+    rates.input_fps = double(since(counters.input.pushed, last_input_pushed_)) / period_s;
+    rates.tracking_fps = double(since(counters.results.pushed, last_results_pushed_)) / period_s;
   }
   last_input_pushed_ = counters.input.pushed;
   last_results_pushed_ = counters.results.pushed;

@@ -51,8 +51,8 @@ struct FrameRates {
 // Rates between consecutive status reports.
 class FrameRateMeter {
  public:
-  // The rates since the previous call (or since the pipeline started), over `period_s` seconds; zero rates
-  // for a period that is not positive.
+  // The rates since the previous call (or since the pipeline started, also when it was replaced), over
+  // `period_s` seconds; zero rates for a period that is not positive.
   FrameRates update(const PipelineCounters& counters, double period_s);
 
  private:

@@ -29,7 +29,8 @@ void MapPublisher::startFrom(std::shared_ptr<const Versioned<KeyframeMap>> map) 
 
 void MapPublisher::publishChanges(const SlamSystem& pipeline) {
   const auto current = pipeline.map();
-  if (current->version == published_->version) return;
+  if (!replaced_ && current->version == published_->version) return;
+  replaced_ = false;
   dds::MapUpdate update = dds::mapUpdate(
       published_->value, *current, points_per_chunk_,
       [&](const SE3& T_world_tracked) { return pipeline.toCalibratedCamera(T_world_tracked); });

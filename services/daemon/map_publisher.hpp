@@ -22,6 +22,9 @@ class MapPublisher {
 
   // The map a pipeline starts with, taken as published (subscribers learn of a map by its changes).
   void startFrom(std::shared_ptr<const Versioned<KeyframeMap>> map);
+  // The next publishChanges() compares whatever map it finds with the published one, whatever their
+  // versions: the pipeline was replaced (a map loaded, a reset), and version numbers start again.
+  void pipelineReplaced() { replaced_ = true; }
   // Writes what changed in the pipeline's map since the last published version; needs startFrom() first.
   void publishChanges(const SlamSystem& pipeline);
 
@@ -36,6 +39,7 @@ class MapPublisher {
   eprosima::fastdds::dds::DataWriter* map_writer_;
   eprosima::fastdds::dds::DataWriter* trajectory_writer_;
   std::shared_ptr<const Versioned<KeyframeMap>> published_;
+  bool replaced_ = false;
 };
 
 }  // namespace modslam

@@ -91,6 +91,15 @@ class SlamDaemon::CalibrationListener : public fdds::DataReaderListener {
   SlamDaemon& daemon_;
 };
 
+class SlamDaemon::CommandListener : public fdds::DataReaderListener {
+ public:
+  explicit CommandListener(SlamDaemon& daemon) : daemon_(daemon) {}
+  void on_data_available(fdds::DataReader* reader) override { daemon_.receiveCommands(reader); }
+
+ private:
+  SlamDaemon& daemon_;
+};
+
 SlamDaemon::SlamDaemon(const DaemonOptions& options, const ComponentRegistry& registry)
     : options_(options),
       registry_(registry),
@@ -99,13 +108,22 @@ SlamDaemon::SlamDaemon(const DaemonOptions& options, const ComponentRegistry& re
       in_flight_(kMaxFramesInFlight),
       timings_(options.timing_window_frames) {
   if (options_.points_per_chunk == 0) throw std::invalid_argument("points_per_chunk must be positive");
+  localization_ = options_.localization;
+  if (!options_.map_file.empty()) {
+    map_to_load_ = std::make_shared<const SavedMap>(loadMap(options_.map_file));
+    logger()->info("map {} loaded: {} keyframes, {} landmarks", options_.map_file.string(),
+                   map_to_load_->map.keyframes.size(), map_to_load_->map.points.size());
+  }
   if (config_calibration_) {
-    pipeline_ = buildPipeline(*config_calibration_);  // started by start()
+    pipeline_ = buildPipeline(*config_calibration_, map_to_load_);  // started by start()
     adoptCalibration(*config_calibration_);
   } else {
     for (const CameraCalibration& calibration : standInCalibrations())
-      buildPipeline(calibration);
+      buildPipeline(calibration, nullptr);
   }
+  map_saver_ =
+      std::make_unique<MapSaver>(options_.save_map_file.empty() ? options_.map_file : options_.save_map_file,
+                                 options_.autosave_period, [this] { return currentPipeline(); });
   participant_ = std::make_unique<dds::Participant>(options_.participant);
   pose_writer_ = participant_->createWriter<msg::PoseEstimatePubSubType>(dds::topics::kPose);
   odometry_writer_ = participant_->createWriter<msg::OdometryPubSubType>(dds::topics::kOdometry);
@@ -113,13 +131,15 @@ SlamDaemon::SlamDaemon(const DaemonOptions& options, const ComponentRegistry& re
       std::make_unique<MapPublisher>(*participant_, options_.points_per_chunk, publication_failures_);
   status_writer_ = participant_->createWriter<msg::StatusPubSubType>(dds::topics::kStatus);
   timings_writer_ = participant_->createWriter<msg::StageTimingsPubSubType>(dds::topics::kStageTimings);
+  reply_writer_ = participant_->createWriter<msg::CommandReplyPubSubType>(dds::topics::kCommandReplies);
 }
 
 SlamDaemon::~SlamDaemon() {
   stop();
 }
 
-std::unique_ptr<SlamSystem> SlamDaemon::buildPipeline(const CameraCalibration& calibration) const {
+std::shared_ptr<SlamSystem> SlamDaemon::buildPipeline(const CameraCalibration& calibration,
+                                                      std::shared_ptr<const SavedMap> map) const {
   Composition composition = Composition::load(options_.config);
   composition.raw("camera");
   PipelineOverrides overrides;
@@ -128,7 +148,9 @@ std::unique_ptr<SlamSystem> SlamDaemon::buildPipeline(const CameraCalibration& c
   // old frames instead of the result queue dropping poses.
   overrides.result_policy = OverflowPolicy::kBlock;
   overrides.external_odometry = external_odometry_;
-  auto pipeline = makeSlamSystem(composition, registry_, calibration, overrides);
+  overrides.map = std::move(map);
+  overrides.localization = localization_.load();
+  std::shared_ptr<SlamSystem> pipeline = makeSlamSystem(composition, registry_, calibration, overrides);
   composition.finish();
   return pipeline;
 }
@@ -139,9 +161,22 @@ void SlamDaemon::adoptCalibration(const CameraCalibration& calibration) {
       AcceptedCamera{std::holds_alternative<StereoCalibration>(calibration), dds::expectationOf(calibration)};
 }
 
-void SlamDaemon::installPipeline(std::unique_ptr<SlamSystem> pipeline, const CameraCalibration& calibration) {
+std::shared_ptr<SlamSystem> SlamDaemon::currentPipeline() {
+  std::lock_guard lock(input_mutex_);
+  return pipeline_;
+}
+
+namespace {
+// Subscribers learn of a map by its changes: a pipeline that starts with a loaded map publishes all of it.
+void startPublishing(MapPublisher& publisher) {
+  publisher.startFrom(std::make_shared<const Versioned<KeyframeMap>>());
+  publisher.pipelineReplaced();
+}
+}  // namespace
+
+void SlamDaemon::installPipeline(std::shared_ptr<SlamSystem> pipeline, const CameraCalibration& calibration) {
   pipeline->start();
-  map_publisher_->startFrom(pipeline->map());
+  startPublishing(*map_publisher_);
   std::lock_guard lock(input_mutex_);
   if (stopping_) return;  // stop() came first; the unused pipeline is joined on return
   adoptCalibration(calibration);
@@ -155,8 +190,9 @@ void SlamDaemon::start() {
   started_ = true;
   if (pipeline_) {
     pipeline_->start();
-    map_publisher_->startFrom(pipeline_->map());
+    startPublishing(*map_publisher_);
   }
+  map_saver_->start();
   {
     std::lock_guard lock(input_mutex_);
     receiving_ = true;
@@ -180,6 +216,9 @@ void SlamDaemon::start() {
       });
   external_odometry_reader_ = participant_->createReader<msg::OdometryPubSubType>(
       dds::topics::kExternalOdometry, external_odometry_listener_.get());
+  command_listener_ = std::make_unique<CommandListener>(*this);
+  command_reader_ =
+      participant_->createReader<msg::CommandPubSubType>(dds::topics::kCommands, command_listener_.get());
   logger()->info("modslamd on DDS domain {}: {}", participant_->domain(),
                  config_calibration_
                      ? "calibrated from the config"
@@ -200,15 +239,16 @@ void SlamDaemon::stop() {
   // Reception ends first: no callback starts after this, and one already running sees the receive queue
   // closed (or receiving_ == false) and returns. The readers themselves go with the participant.
   for (fdds::DataReader* reader :
-       {rgbd_reader_, stereo_reader_, calibration_reader_, external_odometry_reader_})
+       {rgbd_reader_, stereo_reader_, calibration_reader_, external_odometry_reader_, command_reader_})
     if (reader) reader->set_listener(nullptr, fdds::StatusMask::none());
   intake_.close();
   input_thread_.join();            // hands every frame received so far to the pipeline
   if (pipeline) pipeline->stop();  // tracks what was accepted while the publisher thread keeps writing
   pipeline_drained_ = true;
   publisher_.join();
+  map_saver_->stop();  // the last save, of the map as every accepted frame left it
   std::vector<fdds::DataWriter*> writers = map_publisher_->writers();
-  writers.insert(writers.end(), {pose_writer_, status_writer_, timings_writer_});
+  writers.insert(writers.end(), {pose_writer_, status_writer_, timings_writer_, reply_writer_});
   for (fdds::DataWriter* writer : writers)
     writer->wait_for_acknowledgments(kFinalAcknowledgementWait);
   participant_.reset();
@@ -348,7 +388,7 @@ void SlamDaemon::buildPipelineWhenCalibrated() {
     calibration = accepted_calibration_;
   }
   try {
-    installPipeline(buildPipeline(*calibration), *calibration);
+    installPipeline(buildPipeline(*calibration, map_to_load_), *calibration);
   } catch (const std::exception& e) {
     // The config was checked at start-up, so this is a calibration the composition cannot use; a corrected
     // calibration may follow.
@@ -367,6 +407,7 @@ void SlamDaemon::publishLoop() {
         if (stopping_) break;
       }
     }
+    handleCommands();
     if (pipeline_) {
       if (auto result = pipeline_->nextResult(kResultPoll))
         publishResult(*result);
@@ -418,11 +459,162 @@ void SlamDaemon::publishHealth() {
     health.map_keyframes = static_cast<std::uint32_t>(published.value.keyframes.size());
     health.map_points = static_cast<std::uint32_t>(published.value.points.size());
   }
+  health.localization = localization_.load();
+  health.map_file = map_saver_->file().string();
+  const MapSaver::Counters saves = map_saver_->counters();
+  health.map_saves = saves.saves;
+  health.map_save_failures = saves.failures;
+  if (saves.last_save) health.last_save_age_s = std::chrono::duration<double>(now - *saves.last_save).count();
+  health.commands_handled = commands_handled_.load();
+  health.commands_refused = commands_refused_.load();
   const double wall = wallClockSeconds();
   msg::Status status = encodeStatus(health, pipeline, wall);
   publication_failures_.write(status_writer_, status, "the status");
   msg::StageTimings timings = timings_.summary(dds::toTimeMessage(wall));
   publication_failures_.write(timings_writer_, timings, "the stage timings");
+}
+
+// --- Service commands -----------------------------------------------------------------------------------
+
+void SlamDaemon::receiveCommands(fdds::DataReader* reader) {
+  msg::Command message;
+  fdds::SampleInfo info;
+  while (reader->take_next_sample(&message, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+    if (!info.valid_data) continue;
+    std::lock_guard lock(commands_mutex_);
+    commands_.push_back(message);
+  }
+}
+
+void SlamDaemon::handleCommands() {
+  while (true) {
+    msg::Command request;
+    {
+      std::lock_guard lock(commands_mutex_);
+      if (commands_.empty()) return;
+      request = std::move(commands_.front());
+      commands_.pop_front();
+    }
+    answer(request);
+  }
+}
+
+void SlamDaemon::answer(const msg::Command& request) {
+  logger()->info("command from {} ({}): {} {}", request.client(), request.correlation_id(), request.name(),
+                 request.argument());
+  const auto parsed = parseServiceCommand(request.name(), request.argument());
+  if (const auto* refusal = std::get_if<CommandReplyText>(&parsed)) return reply(request, *refusal);
+  const ServiceCommand& command = std::get<ServiceCommand>(parsed);
+  switch (command.kind) {
+    case ServiceCommand::Kind::kStatus:
+      return reply(request, {CommandResult::kOk, statusText()});
+    case ServiceCommand::Kind::kMode: {
+      const char* mode = command.localization ? "localization" : "mapping";
+      if (pipeline_ && !pipeline_->setLocalization(command.localization))
+        return reply(request,
+                     {CommandResult::kUnavailable, "this composition has no localisation-only mode"});
+      localization_ = command.localization;
+      return reply(request, {CommandResult::kOk,
+                             std::string("mode ") + mode +
+                                 (pipeline_ ? " from the next frame" : " once the camera is calibrated")});
+    }
+    case ServiceCommand::Kind::kSave:
+      // Replied to from the saver's thread once the file is complete.
+      map_saver_->requestSave(command.file,
+                              [this, request](const CommandReplyText& done) { reply(request, done); });
+      return;
+    case ServiceCommand::Kind::kLoad: {
+      std::shared_ptr<const SavedMap> map;
+      try {
+        map = std::make_shared<const SavedMap>(loadMap(command.file));
+      } catch (const std::exception& e) {
+        return reply(request, {CommandResult::kFailed, e.what()});
+      }
+      const std::string what = "loaded " + command.file + ": " + std::to_string(map->map.keyframes.size()) +
+                               " keyframes, " + std::to_string(map->map.points.size()) +
+                               " landmarks; relocalising in it";
+      return reply(request, replacePipeline(std::move(map), what));
+    }
+    case ServiceCommand::Kind::kReset:
+      return reply(request, replacePipeline(nullptr, "reset: tracking starts a new, empty map"));
+  }
+}
+
+CommandReplyText SlamDaemon::replacePipeline(std::shared_ptr<const SavedMap> map, const std::string& what) {
+  std::optional<CameraCalibration> calibration;
+  {
+    std::lock_guard lock(input_mutex_);
+    if (pipeline_) calibration = accepted_calibration_;
+  }
+  if (!calibration)
+    return {CommandResult::kUnavailable, "no camera calibration yet: there is no map to replace"};
+  std::shared_ptr<SlamSystem> fresh;
+  try {
+    fresh = buildPipeline(*calibration, map);
+  } catch (const std::exception& e) {
+    return {CommandResult::kFailed, e.what()};
+  }
+  fresh->start();
+  std::shared_ptr<SlamSystem> old;
+  {
+    std::lock_guard lock(input_mutex_);
+    // stop() takes the pipeline to stop under this mutex: once it has, the pipeline stays.
+    if (stopping_) return {CommandResult::kUnavailable, "modslamd is stopping"};
+    old = std::move(pipeline_);
+    pipeline_ = fresh;
+  }
+  // Frames the old pipeline accepted are still tracked and their poses published; results of the new one
+  // wait in its queue meanwhile.
+  std::atomic<bool> stopped{false};
+  std::thread stopper([&] {
+    old->stop();
+    stopped = true;
+  });
+  while (true) {
+    const bool was_stopped = stopped.load();
+    if (auto result = old->nextResult(kResultPoll))
+      publishResult(*result);
+    else if (was_stopped)
+      break;
+  }
+  stopper.join();
+  map_publisher_->pipelineReplaced();
+  if (map) map_to_load_ = std::move(map);
+  logger()->info("{}", what);
+  return {CommandResult::kOk, what};
+}
+
+std::string SlamDaemon::statusText() {
+  std::string text = std::string("state ") + trackingStateName(last_state_) + ", mode " +
+                     (localization_ ? "localization" : "mapping");
+  if (pipeline_) {
+    const auto map = pipeline_->map();
+    text += ", map version " + std::to_string(map->version) + ": " +
+            std::to_string(map->value.keyframes.size()) + " keyframes, " +
+            std::to_string(map->value.points.size()) + " landmarks";
+  } else {
+    text += ", no calibration yet";
+  }
+  const MapSaver::Counters saves = map_saver_->counters();
+  text += ", map file " + (map_saver_->file().empty() ? std::string("none") : map_saver_->file().string()) +
+          " (" + std::to_string(saves.saves) + " saves, " + std::to_string(saves.failures) + " failed)";
+  return text;
+}
+
+void SlamDaemon::reply(const msg::Command& request, const CommandReplyText& reply) {
+  msg::CommandReply message;
+  message.client(request.client());
+  message.correlation_id(request.correlation_id());
+  message.result(static_cast<msg::CommandResult>(reply.result));
+  message.message(reply.message);
+  (reply.result == CommandResult::kOk ? commands_handled_ : commands_refused_)++;
+  if (reply.result != CommandResult::kOk)
+    logger()->warn("command {} {} refused ({}): {}", request.name(), request.argument(),
+                   commandResultName(reply.result), reply.message);
+  // DataWriter::write is thread-safe: the publisher and the map saver threads both reply.
+  if (!reply_writer_->write(&message))
+    logger()->error("the reply to command {} ({}) could not be written", request.name(),
+                    request.correlation_id());
 }
 
 }  // namespace modslam

@@ -15,13 +15,21 @@
 //
 // SlamDaemon composes the pieces, each in its own file: FrameIntake (receive queue, decoding checks),
 // StreamContinuity (stream restarts), InFlightFrames (latency traces across the pipeline), MapPublisher,
-// DaemonHealthCounters and FrameRateMeter (status topic); it owns the threads, the DDS entities and the
-// calibration hand-over. It writes no files: what it measured is on its topics (modslam_record keeps them).
+// DaemonHealthCounters and FrameRateMeter (status topic), MapSaver (map files) and the service commands
+// (service_commands.hpp); it owns the threads, the DDS entities and the calibration hand-over. The only file
+// it writes is the map (MapSaver); what it measured is on its topics (modslam_record keeps them).
+//
+// Service commands arrive on modslam/commands and are queued by the DDS callback; the publisher thread
+// answers each on modslam/command_replies: status and mode at once; load and reset by building a new
+// pipeline (with the loaded map, or empty), switching the input thread to it and draining the old one
+// (its last poses are still published); save by handing the request to the MapSaver thread, which replies
+// once the file is complete.
 #pragma once
 
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <deque>
 #include <filesystem>
 #include <memory>
 #include <mutex>
@@ -33,7 +41,9 @@
 #include "services/daemon/frame_intake.hpp"
 #include "services/daemon/in_flight_frames.hpp"
 #include "services/daemon/map_publisher.hpp"
+#include "services/daemon/map_saver.hpp"
 #include "services/daemon/publication_failures.hpp"
+#include "services/daemon/service_commands.hpp"
 #include "services/daemon/stream_continuity.hpp"
 #include "services/dds/dds_participant.hpp"
 #include "services/dds/sample_listener.hpp"
@@ -51,6 +61,13 @@ struct DaemonOptions {
   std::chrono::milliseconds status_period{1000};
   std::size_t timing_window_frames = 300;  // ten seconds at 30 Hz
   std::uint32_t points_per_chunk = dds::kDefaultPointsPerChunk;
+  // Maps: a map file to start from (--map), where saves go (--save-map; default the --map file), how often
+  // the map is saved while it changes (--autosave-s; 0: only at exit and on the save command), and whether
+  // to start in localisation-only mode (--localization).
+  std::filesystem::path map_file;
+  std::filesystem::path save_map_file;
+  std::chrono::milliseconds autosave_period{60000};
+  bool localization = false;
 };
 
 class SlamDaemon {
@@ -73,9 +90,21 @@ class SlamDaemon {
   class FrameListener;
   class CalibrationListener;
 
-  std::unique_ptr<SlamSystem> buildPipeline(const CameraCalibration& calibration) const;
+  class CommandListener;
+
+  std::shared_ptr<SlamSystem> buildPipeline(const CameraCalibration& calibration,
+                                            std::shared_ptr<const SavedMap> map) const;
   void adoptCalibration(const CameraCalibration& calibration);  // input_mutex_ held once threads run
-  void installPipeline(std::unique_ptr<SlamSystem> pipeline, const CameraCalibration& calibration);
+  void installPipeline(std::shared_ptr<SlamSystem> pipeline, const CameraCalibration& calibration);
+  std::shared_ptr<SlamSystem> currentPipeline();  // any thread
+
+  // Service commands: the DDS callback queues, the publisher thread answers.
+  void receiveCommands(fdds::DataReader* reader);
+  void handleCommands();
+  void answer(const msg::Command& request);
+  CommandReplyText replacePipeline(std::shared_ptr<const SavedMap> map, const std::string& what);
+  std::string statusText();
+  void reply(const msg::Command& request, const CommandReplyText& reply);
 
   // DDS listener side: take the sample and hand it on, never touching the pipeline.
   template <class Message>
@@ -115,6 +144,17 @@ class SlamDaemon {
   fdds::DataReader* stereo_reader_ = nullptr;
   fdds::DataReader* calibration_reader_ = nullptr;
   fdds::DataReader* external_odometry_reader_ = nullptr;
+  fdds::DataReader* command_reader_ = nullptr;
+  fdds::DataWriter* reply_writer_ = nullptr;  // written by the publisher and the map saver threads
+  std::unique_ptr<CommandListener> command_listener_;
+  std::mutex commands_mutex_;
+  std::deque<msg::Command> commands_;  // received, not yet answered (publisher thread)
+  std::atomic<std::uint64_t> commands_handled_{0}, commands_refused_{0};
+  // The map the next pipeline starts from (--map, then each load command); the publisher thread's once
+  // threads run.
+  std::shared_ptr<const SavedMap> map_to_load_;
+  std::atomic<bool> localization_{false};
+  std::unique_ptr<MapSaver> map_saver_;
   std::unique_ptr<dds::SampleListener<msg::Odometry>> external_odometry_listener_;
   // What modslam/external_odometry brings, for a composition whose estimator is external_odometry (written
   // by the DDS callback, read by the odometry thread).
@@ -127,7 +167,9 @@ class SlamDaemon {
   bool receiving_ = false;
   bool stopping_ = false;
   std::optional<CameraCalibration> accepted_calibration_;
-  std::unique_ptr<SlamSystem> pipeline_;
+  // Replaced (load, reset) only by the publisher thread, under input_mutex_; other threads copy it under the
+  // mutex (currentPipeline()), the publisher thread reads it as is.
+  std::shared_ptr<SlamSystem> pipeline_;
   std::optional<AcceptedCamera> camera_;  // set with pipeline_
   StreamContinuity stream_;
 

@@ -48,6 +48,9 @@ inline constexpr TopicSpec kMapPoints{"modslam/map_points", TopicKind::kKeyedSta
 inline constexpr TopicSpec kTrajectory{"modslam/keyframe_trajectory", TopicKind::kLatched};
 inline constexpr TopicSpec kStatus{"modslam/status", TopicKind::kLatched};
 inline constexpr TopicSpec kStageTimings{"modslam/stage_timings", TopicKind::kLatched};
+// Service commands: request and reply (reliable, volatile: a command is acted on once, by whoever is there).
+inline constexpr TopicSpec kCommands{"modslam/commands", TopicKind::kEventStream};
+inline constexpr TopicSpec kCommandReplies{"modslam/command_replies", TopicKind::kEventStream};
 }  // namespace topics
 
 fdds::DataWriterQos writerQos(TopicKind kind);

@@ -288,6 +288,13 @@ msg::Status encodeStatus(const DaemonHealth& health, const std::optional<Pipelin
   m.map_version(health.map_version);
   m.map_keyframes(health.map_keyframes);
   m.map_points(health.map_points);
+  m.localization(health.localization);
+  m.map_file(health.map_file);
+  m.map_saves(health.map_saves);
+  m.map_save_failures(health.map_save_failures);
+  m.last_save_age_s(health.last_save_age_s);
+  m.commands_handled(health.commands_handled);
+  m.commands_refused(health.commands_refused);
   if (pipeline) {
     m.tracking_cpu_s(pipeline->tracking_cpu_s);
     m.mapping_cpu_s(pipeline->mapping_cpu_s);

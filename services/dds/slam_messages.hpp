@@ -99,6 +99,11 @@ struct DaemonHealth {
   std::uint64_t map_version = 0;
   std::uint32_t map_keyframes = 0;
   std::uint32_t map_points = 0;
+  bool localization = false;
+  std::string map_file;
+  std::uint64_t map_saves = 0, map_save_failures = 0;
+  double last_save_age_s = -1;
+  std::uint64_t commands_handled = 0, commands_refused = 0;
 };
 
 // Rejections of the daemon and of the pipeline are reported together, summed by reason. Queues are listed
