@@ -43,3 +43,10 @@ add_test(NAME integration.dds_processes
 # RUN_SERIAL: it plays at 30 Hz in real time and checks every frame's pose arrives; sharing the 2 cores with
 # another test would make the live daemon drop frames by design (drop_oldest input).
 set_tests_properties(integration.dds_processes PROPERTIES LABELS slow TIMEOUT 300 RUN_SERIAL TRUE)
+
+# Issue 17: SIGKILL at 20 random moments of a daemon autosaving its map every 2 s; the file is complete after
+# each. Separate processes and a kill, so a script as well.
+add_test(NAME integration.map_crash_safety
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/map_crash_safety_test.sh
+                 $<TARGET_FILE_DIR:modslamd> ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/integration/map_crash_safety 20)
+set_tests_properties(integration.map_crash_safety PROPERTIES LABELS slow TIMEOUT 400 RUN_SERIAL TRUE)

@@ -648,6 +648,75 @@ TEST(IncrementalVocabulary, ForgettingWorksAcrossASplitTree) {
     ASSERT_EQ(vocabulary.extract(featureSet(learnt[doc].descriptors)).words, learnt[doc].words) << doc;
 }
 
+// A map file keeps a version's contents(); restore() must give a vocabulary that quantises, weighs, learns
+// and splits as the saved one goes on to (the loaded map continues exactly where it was left).
+TEST(IncrementalVocabulary, RestoredContentsQuantiseAndLearnAsTheSavedVocabularyDoes) {
+  IncrementalVocabulary saved(IncrementalVocabulary::Options{});
+  std::mt19937 rng(31);
+  std::vector<FeatureSet> learnt;
+  for (int doc = 0; doc < 30; ++doc)  // 3000 words: the tree has split
+    learnt.push_back(saved.learn(featureSet(randomDescriptors(100, rng))));
+  saved.forget(learnt[3]);  // a forgotten set's words are not in the index
+  const std::vector<std::uint8_t> contents = saved.version()->contents();
+
+  IncrementalVocabulary restored(IncrementalVocabulary::Options{});
+  restored.restore(contents);
+  EXPECT_EQ(restored.wordCount(), saved.wordCount());
+  EXPECT_EQ(restored.documentCount(), saved.documentCount());
+  EXPECT_EQ(restored.version()->contents(), contents);
+  for (int doc = 0; doc < 30; doc += 7) {
+    const FeatureSet noisy = featureSet(flipped(learnt[doc].descriptors, 5, 20, rng));
+    EXPECT_EQ(restored.extract(noisy).words, saved.extract(noisy).words) << doc;
+    EXPECT_EQ(restored.bagOfWords(learnt[doc]), saved.bagOfWords(learnt[doc])) << doc;
+  }
+  for (int doc = 0; doc < 10; ++doc) {
+    const FeatureSet next = featureSet(randomDescriptors(100, rng));
+    EXPECT_EQ(restored.learn(next).words, saved.learn(next).words) << doc;
+  }
+  EXPECT_EQ(restored.version()->contents(), saved.version()->contents());
+  restored.relearn(learnt[3]);
+  saved.relearn(learnt[3]);
+  EXPECT_EQ(restored.version()->contents(), saved.version()->contents());
+}
+
+TEST(IncrementalVocabulary, RestoreRefusesOtherContentsAndAVocabularyThatHasLearnt) {
+  IncrementalVocabulary saved(IncrementalVocabulary::Options{});
+  std::mt19937 rng(32);
+  saved.learn(featureSet(randomDescriptors(50, rng)));
+  const std::vector<std::uint8_t> contents = saved.version()->contents();
+
+  IncrementalVocabulary other_distance(IncrementalVocabulary::Options{0.3, 16, 128, 256});
+  EXPECT_THROW(other_distance.restore(contents), std::runtime_error);
+  IncrementalVocabulary busy(IncrementalVocabulary::Options{});
+  busy.learn(featureSet(randomDescriptors(10, rng)));
+  EXPECT_THROW(busy.restore(contents), std::logic_error);
+  IncrementalVocabulary fresh(IncrementalVocabulary::Options{});
+  std::vector<std::uint8_t> truncated(contents.begin(), contents.end() - 7);
+  EXPECT_THROW(fresh.restore(truncated), std::runtime_error);
+  HierarchicalVocabulary trained = smallTrainedVocabulary();
+  EXPECT_THROW(fresh.restore(trained.version()->contents()), std::runtime_error);
+  EXPECT_EQ(fresh.wordCount(), 0u);  // nothing half restored
+}
+
+TEST(HierarchicalVocabulary, ContentsNameTheTreeAndRestoreRefusesAnotherOne) {
+  HierarchicalVocabulary trained = smallTrainedVocabulary();
+  EXPECT_NO_THROW(trained.restore(trained.version()->contents()));
+  std::mt19937 rng(8);
+  std::vector<cv::Mat> images;
+  for (int i = 0; i < 20; ++i)
+    images.push_back(randomDescriptors(100, rng));
+  HierarchicalVocabulary other = trainVocabulary(images, VocabularyTrainingOptions{5, 3, 3, 10});
+  try {
+    other.restore(trained.version()->contents());
+    ADD_FAILURE() << "another tree's contents were taken";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("checksum"), std::string::npos) << e.what();
+  }
+  IncrementalVocabulary incremental(IncrementalVocabulary::Options{});
+  incremental.learn(featureSet(randomDescriptors(10, rng)));
+  EXPECT_THROW(trained.restore(incremental.version()->contents()), std::runtime_error);
+}
+
 TEST(IncrementalVocabulary, RegistersAsIncrementalVocabularyWithoutAFile) {
   ComponentRegistry registry;
   IncrementalVocabulary::registerWith(registry);
