@@ -161,6 +161,11 @@ void SlamDaemon::adoptCalibration(const CameraCalibration& calibration) {
       AcceptedCamera{std::holds_alternative<StereoCalibration>(calibration), dds::expectationOf(calibration)};
 }
 
+std::size_t SlamDaemon::currentMapKeyframes() {
+  const std::shared_ptr<SlamSystem> pipeline = currentPipeline();
+  return pipeline ? pipeline->map()->value.keyframes.size() : 0;
+}
+
 std::shared_ptr<SlamSystem> SlamDaemon::currentPipeline() {
   std::lock_guard lock(input_mutex_);
   return pipeline_;

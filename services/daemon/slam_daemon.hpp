@@ -85,6 +85,8 @@ class SlamDaemon {
   void stop();
 
   DaemonCounters counters() const;
+  // Keyframes in the running pipeline's latest map version (0 before the camera is calibrated).
+  std::size_t currentMapKeyframes();
 
  private:
   class FrameListener;

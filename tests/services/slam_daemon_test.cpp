@@ -23,8 +23,10 @@
 #include "modslam_idl/sensorsPubSubTypes.h"
 #include "modslam_idl/slamPubSubTypes.h"
 #include "services/datasets/dataset.hpp"
+#include "services/dds/command_client.hpp"
 #include "services/dds/common_messages.hpp"
 #include "services/dds/sensor_messages.hpp"
+#include "services/maps/map_file.hpp"
 #include "services/synthetic/drifting_odometry.hpp"
 #include "tests/support/synthetic_sequences.hpp"
 
@@ -163,11 +165,13 @@ struct Camera {
 };
 
 // A daemon on this test's domain with one of bringup/config's files, status every 200 ms, started.
-std::unique_ptr<SlamDaemon> startedDaemon(const std::string& config) {
+std::unique_ptr<SlamDaemon> startedDaemon(const std::string& config,
+                                          const std::function<void(DaemonOptions&)>& adjust = {}) {
   DaemonOptions options;
   options.config = std::string(MODSLAM_SOURCE_DIR) + "/bringup/config/" + config;
   options.participant.domain = testDomain();
   options.status_period = 200ms;
+  if (adjust) adjust(options);
   auto daemon = std::make_unique<SlamDaemon>(options, builtinComponents());
   daemon->start();
   return daemon;
@@ -512,6 +516,126 @@ TEST(SlamDaemon, AnExternalOdometryTopicDrivesTheExternalOdometryEstimator) {
       << "no memory figures on the status topic";
   daemon->stop();
   daemon.reset();
+}
+
+// Issue 17: every service command gets a reply within 1 s (save: once the file is complete), an unknown or
+// malformed one an error reply after which the daemon goes on; save, mode, reset and load do what they say
+// on the live map.
+TEST(SlamDaemon, EveryServiceCommandIsAnsweredAndMalformedOnesAreRefused) {
+  constexpr auto kReply = 1s;
+  const auto dataset = openDataset(testing::cachedSyntheticSequence("loop", 600, false, 1.0, int(kFrames)));
+  const auto& camera_model = std::get<RgbdCamera>(dataset->calibration());
+  const auto directory =
+      std::filesystem::temp_directory_path() / ("modslam_commands_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(directory);
+  std::filesystem::create_directories(directory);
+  const auto map_file = directory / "map.db";
+  auto daemon = startedDaemon("synthetic_rgbd.yaml", [&](DaemonOptions& options) {
+    options.save_map_file = map_file;
+    options.autosave_period = 0ms;  // only the saves this test asks for
+  });
+  auto observer = std::make_unique<dds::Participant>(participantOptions("test_observer"));
+  auto poses = std::make_unique<PoseCollector>(*observer, dds::topics::kPose);
+  auto client = std::make_unique<dds::CommandClient>(*observer, "test_client");
+  ASSERT_TRUE(client->waitForService(5s));
+  const auto ask = [&](const std::string& name, const std::string& argument) {
+    const auto reply = client->send(name, argument, kReply);
+    EXPECT_TRUE(reply) << "no reply to '" << name << " " << argument << "' within 1 s";
+    return reply.value_or(msg::CommandReply{});
+  };
+  const auto expectResult = [&](const std::string& name, const std::string& argument,
+                                msg::CommandResult result) {
+    const msg::CommandReply reply = ask(name, argument);
+    EXPECT_EQ(reply.result(), result) << name << " " << argument << ": " << reply.message();
+    EXPECT_EQ(reply.client(), "test_client");
+    return reply.message();
+  };
+  // Before any calibration: status answers, what needs a map says why not.
+  EXPECT_NE(expectResult("status", "", msg::CommandResult::COMMAND_OK).find("no calibration yet"),
+            std::string::npos);
+  EXPECT_NE(expectResult("reset", "", msg::CommandResult::COMMAND_UNAVAILABLE).find("calibration"),
+            std::string::npos);
+  // Malformed and unknown requests: refused with the reason, the daemon goes on.
+  EXPECT_NE(expectResult("frobnicate", "", msg::CommandResult::COMMAND_BAD_REQUEST).find("unknown command"),
+            std::string::npos);
+  expectResult("mode", "sideways", msg::CommandResult::COMMAND_BAD_REQUEST);
+  expectResult("load", "", msg::CommandResult::COMMAND_BAD_REQUEST);
+  expectResult("status", "extra", msg::CommandResult::COMMAND_BAD_REQUEST);
+  expectResult("", "", msg::CommandResult::COMMAND_BAD_REQUEST);
+  EXPECT_NE(expectResult("load", (directory / "missing.db").string(), msg::CommandResult::COMMAND_FAILED)
+                .find("no such file"),
+            std::string::npos);
+
+  auto camera = std::make_unique<Camera>();
+  ASSERT_TRUE(camera->waitForDaemon());
+  ASSERT_TRUE(poses->waitForWriter());
+  msg::CameraCalibration calibration = dds::encodeCalibration(dataset->calibration(), "synthetic");
+  ASSERT_TRUE(camera->calibration->write(&calibration));
+  const auto track = [&](std::size_t first, std::size_t count) {
+    std::optional<msg::PoseEstimate> last;
+    const std::size_t seen = poses->samples().size();
+    for (std::size_t i = first; i < first + count; ++i) {
+      const msg::RgbdFrame frame =
+          dds::encodeRgbdFrame(std::get<RgbdFrame>(dataset->load(i)), camera_model.depth_scale, "synthetic");
+      bool posed = false;
+      for (int attempt = 0; attempt < 20 && !posed; ++attempt) {
+        camera->publish(frame);
+        posed = poses->waitFor(
+            [&](const auto& all) {
+              // Only poses published since this call: a frame played again has its earlier pose too.
+              return std::any_of(all.begin() + std::min(all.size(), seen), all.end(),
+                                 [&](const msg::PoseEstimate& p) {
+                                   if (p.frame_number() != frame.frame_number() || !p.pose_valid())
+                                     return false;
+                                   last = p;
+                                   return true;
+                                 });
+            },
+            500ms);
+      }
+      EXPECT_TRUE(posed) << "no pose for frame " << i;
+    }
+    return last;
+  };
+  track(0, 30);
+  const std::string mapping_status = expectResult("status", "", msg::CommandResult::COMMAND_OK);
+  EXPECT_NE(mapping_status.find("mode mapping"), std::string::npos) << mapping_status;
+
+  // save: the reply comes once the file is complete, so it loads at once.
+  EXPECT_NE(expectResult("save", "", msg::CommandResult::COMMAND_OK).find("saved " + map_file.string()),
+            std::string::npos);
+  const SavedMap saved = loadMap(map_file);
+  ASSERT_GE(saved.map.keyframes.size(), 2u);
+  const auto other = directory / "other.db";
+  expectResult("save", other.string(), msg::CommandResult::COMMAND_OK);
+  EXPECT_EQ(loadMap(other).map.keyframes.size(), saved.map.keyframes.size());
+  expectResult("save", (directory / "no_such_dir" / "x.db").string(), msg::CommandResult::COMMAND_FAILED);
+
+  // mode localization: frames are tracked, the map gains nothing.
+  expectResult("mode", "localization", msg::CommandResult::COMMAND_OK);
+  const std::size_t keyframes_before = daemon->currentMapKeyframes();
+  track(30, 15);
+  EXPECT_EQ(daemon->currentMapKeyframes(), keyframes_before);
+  EXPECT_NE(expectResult("status", "", msg::CommandResult::COMMAND_OK).find("mode localization"),
+            std::string::npos);
+  expectResult("mode", "mapping", msg::CommandResult::COMMAND_OK);
+
+  // reset: an empty map; load: the saved one, relocalised in by the next frame.
+  expectResult("reset", "", msg::CommandResult::COMMAND_OK);
+  EXPECT_EQ(daemon->currentMapKeyframes(), 0u);
+  const std::string loaded = expectResult("load", map_file.string(), msg::CommandResult::COMMAND_OK);
+  EXPECT_NE(loaded.find(std::to_string(saved.map.keyframes.size()) + " keyframes"), std::string::npos)
+      << loaded;
+  EXPECT_EQ(daemon->currentMapKeyframes(), saved.map.keyframes.size());
+  const auto relocalised = track(10, 1);
+  ASSERT_TRUE(relocalised);
+  EXPECT_EQ(relocalised->state(), msg::TrackingState::TRACKING_RELOCALISED) << relocalised->reason();
+
+  client.reset();
+  daemon->stop();
+  EXPECT_GE(daemon->counters().frames_received, 46u);
+  daemon.reset();
+  std::filesystem::remove_all(directory);
 }
 
 }  // namespace
