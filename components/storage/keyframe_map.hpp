@@ -87,4 +87,11 @@ struct MapDifference {
 // comparison.
 MapDifference difference(const KeyframeMap& older, const KeyframeMap& newer);
 
+// Which map (session) each keyframe belongs to, in a store that holds several (multi-session): a map is a
+// spanning tree (the first keyframe of a new map has no parent), and two trees are one map once a loop edge
+// joins them. Each map is named by the smallest root id in it.
+std::unordered_map<SampleId, SampleId> mapIdsOf(const KeyframeMap& map,
+                                                const std::vector<C6SampleSample>& loops);
+std::size_t mapCount(const KeyframeMap& map, const std::vector<C6SampleSample>& loops);
+
 }  // namespace modslam

@@ -194,11 +194,11 @@ bool LoopCloser::process(SampleId id) {
   report.total_ms = report.verification_ms + report.fusion_ms + report.optimisation_ms;
   log::get("loop_closing")
       ->info(
-          "loop closed: keyframe {} <-> {} ({} inliers); moved {:.3f} m / {:.2f} deg; fused {} landmarks, "
+          "{}: keyframe {} <-> {} ({} inliers); moved {:.3f} m / {:.2f} deg; fused {} landmarks, "
           "{} loop edges; essential graph of {} keyframes {:.1f} ms, total {:.1f} ms",
-          id.value, report.loop.value, report.inliers, report.correction_m, report.correction_deg,
-          report.landmarks_fused, report.loop_edges, report.keyframes, report.optimisation_ms,
-          report.total_ms);
+          report.merged_maps ? "maps merged" : "loop closed", id.value, report.loop.value, report.inliers,
+          report.correction_m, report.correction_deg, report.landmarks_fused, report.loop_edges,
+          report.keyframes, report.optimisation_ms, report.total_ms);
   std::lock_guard lock(reports_mutex_);
   keep(loop_reports_, report);
   return true;
@@ -219,10 +219,16 @@ bool LoopCloser::close(const KeyframeMap& map, const C6SampleSample& constraint,
   report.correction_m =
       (corrected_current.translation() - current->sample.T_world_camera.translation()).norm();
   report.correction_deg = delta.rotationAngle() * 180 / M_PI;
+  // A loop between two maps (sessions) merges them: the current one is moved rigidly into the loop side's
+  // frame by the loop's transform, then corrected as any loop. No drift bounds such a move: the maps' frames
+  // are unrelated.
+  const auto maps = mapIdsOf(map, loop_constraints_);
+  const SampleId current_map = maps.at(constraint.from);
+  report.merged_maps = current_map != maps.at(constraint.to);
   const double path = keyframePathLength(map, constraint.to, constraint.from);
   const double max_m = settings_.max_drift_m + settings_.max_drift_ratio * path;
   const double max_deg = settings_.max_drift_deg + settings_.max_drift_deg_per_m * path;
-  if (report.correction_m > max_m || report.correction_deg > max_deg) {
+  if (!report.merged_maps && (report.correction_m > max_m || report.correction_deg > max_deg)) {
     log::get("loop_closing")
         ->warn(
             "loop keyframe {} <-> {} refused: it would move the keyframe {:.3f} m / {:.2f} deg, more than "
@@ -242,6 +248,11 @@ bool LoopCloser::close(const KeyframeMap& map, const C6SampleSample& constraint,
   for (const SampleId k : neighbourhood)
     if (const auto keyframe = map.keyframe(k))
       graph.corrected_poses[k] = delta * keyframe->sample.T_world_camera;
+  if (report.merged_maps)
+    map.keyframes.forEach([&](const std::shared_ptr<const Keyframe>& keyframe) {
+      if (maps.at(keyframe->sample.id) == current_map)
+        graph.corrected_poses[keyframe->sample.id] = delta * keyframe->sample.T_world_camera;
+    });
 
   // Loop fusion: the loop side's landmarks projected into each corrected neighbourhood keyframe. A match is
   // the same point seen before the drift: the neighbourhood's landmark is replaced by the loop side's, or

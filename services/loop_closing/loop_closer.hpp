@@ -102,6 +102,7 @@ struct LoopClosureReport {
   std::size_t keyframes = 0;                    // in the map version corrected
   std::size_t optimisation_skipped_inputs = 0;  // invalid edges or keyframes the essential graph left out
   double correction_m = 0, correction_deg = 0;  // how far the current keyframe moved
+  bool merged_maps = false;  // the loop joined two maps (sessions): the current one moved into the other
   // The global BA that followed (when composed): its time, size and whether a stop interrupted it.
   double global_adjustment_ms = 0;
   std::size_t global_adjustment_keyframes = 0, global_adjustment_landmarks = 0;

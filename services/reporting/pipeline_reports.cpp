@@ -128,6 +128,7 @@ nlohmann::json loopClosingJson(const std::vector<PlaceRecognitionReport>& place_
                         {"loop_edges", l.loop_edges},
                         {"correction_m", l.correction_m},
                         {"correction_deg", l.correction_deg},
+                        {"merged_maps", l.merged_maps},
                         {"global_adjustment_ms", l.global_adjustment_ms},
                         {"global_adjustment_keyframes", l.global_adjustment_keyframes},
                         {"global_adjustment_landmarks", l.global_adjustment_landmarks},

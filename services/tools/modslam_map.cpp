@@ -33,6 +33,8 @@ int main(int argc, char** argv) {
         "keyframes: %zu (%zu with a bag of words), landmarks: %zu (%zu observations), loop edges: %zu\n",
         saved.map.keyframes.size(), saved.keyframe_bags.size(), saved.map.points.size(), observations,
         saved.loop_edges.size());
+    std::printf("maps: %zu (spanning trees joined by loop edges; more than one until a loop merges them)\n",
+                mapCount(saved.map, saved.loop_edges));
     std::printf("vocabulary: %s (%zu bytes)\n",
                 saved.vocabulary_component.empty() ? "none" : saved.vocabulary_component.c_str(),
                 saved.vocabulary.size());

@@ -139,12 +139,25 @@ void printSummary(const DatasetRunResult& run, const nlohmann::json& timings) {
 }
 
 // Where the first pose came (a run starting in a loaded map relocalises first) and what became of the map.
-void printMapOutcome(const DatasetRunResult& run, const std::string& save_map_file) {
+void printMapOutcome(const DatasetRunResult& run, const std::string& save_map_file,
+                     const std::shared_ptr<const SavedMap>& options_map) {
   for (std::size_t i = 0; i < run.results.size(); ++i)
     if (run.results[i].pose_valid) {
       std::printf("first pose: frame %zu of the run (%s)\n", i, trackingStateName(run.results[i].state));
       break;
     }
+  if (run.map && !run.map->value.keyframes.empty()) {
+    std::vector<C6SampleSample> loops;
+    std::size_t merges = 0;
+    for (const LoopClosureReport& loop : run.loop_closures) {
+      loops.push_back({loop.current, loop.loop, C6SampleSample::Kind::kLoopConstraint, 0, {}, {}});
+      merges += loop.merged_maps;
+    }
+    if (options_map)
+      loops.insert(loops.end(), options_map->loop_edges.begin(), options_map->loop_edges.end());
+    std::printf("maps: %zu at the end (%zu merged by a loop between two)\n", mapCount(run.map->value, loops),
+                merges);
+  }
   if (run.map_saved)
     std::printf("map: saved %s (%.2f MiB) in %.1f ms\n", save_map_file.c_str(),
                 double(run.map_saved->bytes) / (1 << 20), run.map_saved->write_ms);
@@ -295,7 +308,7 @@ int main(int argc, char** argv) {
     writeRunOutputs(run, out_dir);
     reportUnreadable(run);
     printSummary(run, timingsJson(run));
-    printMapOutcome(run, save_map_file);
+    printMapOutcome(run, save_map_file, options.map);
 
     if (!dataset->groundTruth().empty() && run.trajectory.size() >= kMinimumMatchedPoses) {
       // Online: each pose as it was published. Final: re-expressed through the final map (after local BA

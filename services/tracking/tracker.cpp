@@ -84,6 +84,9 @@ TrackingSettings TrackingSettings::fromParameters(Parameters& p) {
       p.get<int>("min_frame_depth_features", s.min_frame_depth_features, positive, "positive");
   s.close_depth_baselines = p.get<double>(
       "close_depth_baselines", s.close_depth_baselines, [](const double& v) { return v > 0; }, "positive");
+  s.new_map_after_lost_frames = p.get<int>(
+      "new_map_after_lost_frames", s.new_map_after_lost_frames, [](const int& v) { return v >= 0; },
+      "non-negative");
   return s;
 }
 
@@ -511,6 +514,7 @@ void Tracker::declareLost(TrackingResult& result, const std::string& reason) {
   state_ = result.state = TrackingState::kLost;
   result.reason = reason;
   before_last_pose_.reset();
+  ++lost_frames_;
 }
 
 void Tracker::describeReference(const FrameState& frame, TrackingResult& result) const {
@@ -658,10 +662,32 @@ TrackingResult Tracker::trackFrame(TracedFrame traced) {
   result.trace.stamp(Stage::kLocalMapTracked);
   result.inliers = inliers;
 
+  if (!tracked && !relocalised && settings_.new_map_after_lost_frames > 0 && !localization() &&
+      lost_frames_ + 1 >= settings_.new_map_after_lost_frames &&
+      result.depth_features >= settings_.min_initial_depth_features) {
+    log::get("tracking")
+        ->warn(
+            "frame {} ({:.3f} s): lost for {} frames and not relocalised ({}): a new map starts here; loop "
+            "closing merges it with the others where it finds a loop between them",
+            result.sequence, result.stamp, lost_frames_ + 1, result.reason);
+    frame.landmarks.assign(frame.features->size(), LandmarkId());
+    initialise(frame, result);
+    result.state = state_;
+    if (result.pose_valid) {
+      result.reason = "new map: lost for " + std::to_string(lost_frames_ + 1) + " frames";
+      lost_frames_ = 0;
+      result.T_world_camera = features_.toCalibratedCamera(frame.T_world_camera);
+      describeReference(frame, result);
+      before_last_pose_.reset();
+      last_ = std::move(frame);
+      return result;
+    }
+  }
   if (!tracked) {
     declareLost(result, result.reason);
     return result;
   }
+  lost_frames_ = 0;
   if (relocalised) {
     log::get("tracking")
         ->info("frame {} ({:.3f} s): relocalised with {} inliers", result.sequence, result.stamp, inliers);

@@ -82,6 +82,11 @@ struct TrackingSettings {
   // Depth (in baselines) below which a point counts as "close" for the keyframe decision; the landmark
   // creator has its own parameter for which points to trust.
   double close_depth_baselines = 40;
+  // Multi-session (ORB-SLAM3's atlas, RTAB-Map's sessions): after this many consecutive lost frames, a frame
+  // that relocalisation fails on and that has the depth to start a map starts a new one, in the same store;
+  // loop closing merges it into the others when it finds a loop between them. It also ends the search of a
+  // loaded map the camera is not in. 0: never (stay lost until relocalised). Not in localisation mode.
+  int new_map_after_lost_frames = 30;
 
   static TrackingSettings fromParameters(Parameters& parameters);
 };
@@ -199,6 +204,7 @@ class Tracker {
   SampleId reference_keyframe_;
   int frames_since_keyframe_ = 0;
   int frames_since_relocalisation_ = 1000;
+  int lost_frames_ = 0;  // consecutive
   std::string relocalisation_failure_;
   // Found/visible counts since the last keyframe (sent with it), dense by landmark id because ids are
   // dense: the per-candidate update is an index, not a hash. `touched` lists what to send and reset.
