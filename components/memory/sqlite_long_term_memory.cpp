@@ -266,12 +266,13 @@ struct SqliteLongTermMemory::Database {
     const std::int64_t id = key(sample.id);
     {
       Query query(insert_location);
-      query.bindInteger(1, id).bindReal(2, sample.stamp).bindPose(3, sample.T_world_camera);
-      if (sample.odometry)
-        query.bindPose(10, *sample.odometry);
-      else
-        query.bindNulls(10, 7);
-      query.bindReal(17, sample.weight).bindBlob(18, bowBlob(sample.bow)).run();
+      query.bindInteger(1, id)
+          .bindReal(2, sample.stamp)
+          .bindPose(3, sample.T_world_camera)
+          .bindOptionalPose(10, sample.odometry)
+          .bindReal(17, sample.weight)
+          .bindBlob(18, bowBlob(sample.bow))
+          .run();
     }
     const FeatureSet& f = *sample.features;
     Query(insert_features)
@@ -306,16 +307,10 @@ struct SqliteLongTermMemory::Database {
     query.bindInteger(1, key(link.from))
         .bindInteger(2, key(link.to))
         .bindText(3, linkKindName(link.kind))
-        .bindReal(4, link.weight);
-    if (link.T_from_to)
-      query.bindPose(5, *link.T_from_to);
-    else
-      query.bindNulls(5, 7);
-    if (link.covariance)
-      query.bindBlob(12, covarianceBlob(*link.covariance));
-    else
-      query.bindNull(12);
-    query.run();
+        .bindReal(4, link.weight)
+        .bindOptionalPose(5, link.T_from_to)
+        .bindOptionalCovariance(12, link.covariance)
+        .run();
   }
 
   std::vector<SampleId> storedNeighbours(SampleId id) const {

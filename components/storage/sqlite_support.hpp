@@ -120,6 +120,13 @@ class Query {
       bindNull(first_index + i);
     return *this;
   }
+  // Seven NULLs without a pose; a NULL without a covariance (row-major blob, covarianceBlob()).
+  Query& bindOptionalPose(int first_index, const std::optional<SE3>& pose) {
+    return pose ? bindPose(first_index, *pose) : bindNulls(first_index, 7);
+  }
+  Query& bindOptionalCovariance(int index, const std::optional<Matrix6d>& covariance) {
+    return covariance ? bindBlob(index, covarianceBlob(*covariance)) : bindNull(index);
+  }
 
   // True with a row to read, false when the statement is done.
   bool step() {

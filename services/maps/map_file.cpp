@@ -188,11 +188,7 @@ void writeKeyframes(sqlite3* db, const SavedMap& saved) {
                                   describe(f.descriptor_kind) + " descriptors, not the map's");
     Query query(insert);
     query.bindInteger(1, key(id)).bindReal(2, sample.stamp).bindPose(3, sample.T_world_camera);
-    if (sample.odometry)
-      query.bindPose(10, *sample.odometry);
-    else
-      query.bindNulls(10, 7);
-    query.bindReal(17, sample.weight);
+    query.bindOptionalPose(10, sample.odometry).bindReal(17, sample.weight);
     if (keyframe.parent.valid())
       query.bindInteger(18, key(keyframe.parent));
     else
@@ -284,16 +280,10 @@ void writeRest(sqlite3* db, const SavedMap& saved) {
     query.bindInteger(1, static_cast<std::int64_t>(rank))
         .bindInteger(2, key(e.from))
         .bindInteger(3, key(e.to))
-        .bindReal(4, e.weight);
-    if (e.T_from_to)
-      query.bindPose(5, *e.T_from_to);
-    else
-      query.bindNulls(5, 7);
-    if (e.covariance)
-      query.bindBlob(12, covarianceBlob(*e.covariance));
-    else
-      query.bindNull(12);
-    query.run();
+        .bindReal(4, e.weight)
+        .bindOptionalPose(5, e.T_from_to)
+        .bindOptionalCovariance(12, e.covariance)
+        .run();
   }
   if (!saved.vocabulary_component.empty()) {
     Statement vocabulary(db, "INSERT INTO vocabulary (component, contents) VALUES (?1, ?2)");
