@@ -387,8 +387,9 @@ void SlamDaemon::buildPipelineWhenCalibrated() {
   std::optional<CameraCalibration> calibration;
   {
     std::unique_lock lock(input_mutex_);
-    calibration_arrived_.wait_until(lock, last_report_ + options_.status_period,
-                                    [&] { return stopping_ || accepted_calibration_.has_value(); });
+    calibration_arrived_.wait_until(lock, last_report_ + options_.status_period, [&] {
+      return stopping_ || accepted_calibration_.has_value() || commands_pending_.load();
+    });
     if (stopping_ || !accepted_calibration_) return;
     calibration = accepted_calibration_;
   }
@@ -488,7 +489,12 @@ void SlamDaemon::receiveCommands(fdds::DataReader* reader) {
     if (!info.valid_data) continue;
     std::lock_guard lock(commands_mutex_);
     commands_.push_back(message);
+    commands_pending_ = true;
   }
+  // The publisher thread may be waiting for a calibration: it answers first. Taking the mutex it waits
+  // under orders this notification after its last look at the flag.
+  { std::lock_guard lock(input_mutex_); }
+  calibration_arrived_.notify_all();
 }
 
 void SlamDaemon::handleCommands() {
@@ -496,7 +502,10 @@ void SlamDaemon::handleCommands() {
     msg::Command request;
     {
       std::lock_guard lock(commands_mutex_);
-      if (commands_.empty()) return;
+      if (commands_.empty()) {
+        commands_pending_ = false;
+        return;
+      }
       request = std::move(commands_.front());
       commands_.pop_front();
     }

@@ -151,6 +151,8 @@ class SlamDaemon {
   std::unique_ptr<CommandListener> command_listener_;
   std::mutex commands_mutex_;
   std::deque<msg::Command> commands_;  // received, not yet answered (publisher thread)
+  // Set with a command queued, so the publisher thread stops waiting for a calibration to answer it.
+  std::atomic<bool> commands_pending_{false};
   std::atomic<std::uint64_t> commands_handled_{0}, commands_refused_{0};
   // The map the next pipeline starts from (--map, then each load command); the publisher thread's once
   // threads run.
