@@ -15,6 +15,7 @@
 #include <limits>
 #include <mutex>
 #include <set>
+#include <type_traits>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
@@ -175,6 +176,18 @@ std::unique_ptr<SlamDaemon> startedDaemon(const std::string& config,
   auto daemon = std::make_unique<SlamDaemon>(options, builtinComponents());
   daemon->start();
   return daemon;
+}
+
+// Frames are best effort: publishes `frame` again, up to 20 times 500 ms apart (the first may go before the
+// calibration), until `arrived` holds for what `collector` has.
+template <class Message, class PubSubType>
+bool publishUntil(Camera& camera, const msg::RgbdFrame& frame, Collector<Message, PubSubType>& collector,
+                  const std::type_identity_t<std::function<bool(const std::vector<Message>&)>>& arrived) {
+  for (int attempt = 0; attempt < 20; ++attempt) {
+    camera.publish(frame);
+    if (collector.waitFor(arrived, 500ms)) return true;
+  }
+  return false;
 }
 
 bool hasPose(const std::vector<msg::PoseEstimate>& poses, std::uint64_t frame_number,
@@ -392,21 +405,15 @@ TEST(SlamDaemon, TheRtabmapCompositionPublishesOdometryBesideEveryPose) {
   ASSERT_TRUE(camera->calibration->write(&calibration));
 
   for (std::size_t i = 0; i < kOdometryFrames; ++i) {
-    // Frames are best effort: repeat one until its pose arrives (the first may go before the calibration).
     const msg::RgbdFrame frame =
         dds::encodeRgbdFrame(std::get<RgbdFrame>(dataset->load(i)), camera_model.depth_scale, "synthetic");
-    bool posed = false;
-    for (int attempt = 0; attempt < 20 && !posed; ++attempt) {
-      camera->publish(frame);
-      posed = poses->waitFor(
-          [&](const auto& all) {
-            return std::any_of(all.begin(), all.end(), [&](const msg::PoseEstimate& p) {
-              return p.frame_number() == frame.frame_number() && p.pose_valid();
-            });
-          },
-          500ms);
-    }
-    ASSERT_TRUE(posed) << "no pose for frame " << i;
+    ASSERT_TRUE(publishUntil(*camera, frame, *poses,
+                             [&](const std::vector<msg::PoseEstimate>& all) {
+                               return std::any_of(all.begin(), all.end(), [&](const msg::PoseEstimate& p) {
+                                 return p.frame_number() == frame.frame_number() && p.pose_valid();
+                               });
+                             }))
+        << "no pose for frame " << i;
   }
   // Odometry is best effort too, but written right after each pose on the same process: wait for the last.
   const double last_stamp =
@@ -479,18 +486,13 @@ TEST(SlamDaemon, AnExternalOdometryTopicDrivesTheExternalOdometryEstimator) {
     sendOdometryUpTo(i);
     const msg::RgbdFrame frame =
         dds::encodeRgbdFrame(std::get<RgbdFrame>(dataset->load(i)), camera_model.depth_scale, "synthetic");
-    bool posed = false;
-    for (int attempt = 0; attempt < 20 && !posed; ++attempt) {
-      camera->publish(frame);
-      posed = odometry->waitFor(
-          [&](const auto& all) {
-            return std::any_of(all.begin(), all.end(), [&](const msg::Odometry& o) {
-              return std::abs(dds::toSeconds(o.stamp()) - source[i].stamp) < 1e-6;
-            });
-          },
-          500ms);
-    }
-    ASSERT_TRUE(posed) << "no odometry for frame " << i;
+    ASSERT_TRUE(publishUntil(*camera, frame, *odometry,
+                             [&](const std::vector<msg::Odometry>& all) {
+                               return std::any_of(all.begin(), all.end(), [&](const msg::Odometry& o) {
+                                 return std::abs(dds::toSeconds(o.stamp()) - source[i].stamp) < 1e-6;
+                               });
+                             }))
+        << "no odometry for frame " << i;
   }
   for (const msg::Odometry& o : odometry->samples()) {
     const double stamp = dds::toSeconds(o.stamp());
@@ -577,23 +579,19 @@ TEST(SlamDaemon, EveryServiceCommandIsAnsweredAndMalformedOnesAreRefused) {
     for (std::size_t i = first; i < first + count; ++i) {
       const msg::RgbdFrame frame =
           dds::encodeRgbdFrame(std::get<RgbdFrame>(dataset->load(i)), camera_model.depth_scale, "synthetic");
-      bool posed = false;
-      for (int attempt = 0; attempt < 20 && !posed; ++attempt) {
-        camera->publish(frame);
-        posed = poses->waitFor(
-            [&](const auto& all) {
-              // Only poses published since this call: a frame played again has its earlier pose too.
-              return std::any_of(all.begin() + std::min(all.size(), seen), all.end(),
-                                 [&](const msg::PoseEstimate& p) {
-                                   if (p.frame_number() != frame.frame_number() || !p.pose_valid())
-                                     return false;
-                                   last = p;
-                                   return true;
-                                 });
-            },
-            500ms);
-      }
-      EXPECT_TRUE(posed) << "no pose for frame " << i;
+      // Only poses published since this call: a frame played again has its earlier pose too.
+      EXPECT_TRUE(publishUntil(*camera, frame, *poses,
+                               [&](const std::vector<msg::PoseEstimate>& all) {
+                                 return std::any_of(
+                                     all.begin() + std::min(all.size(), seen), all.end(),
+                                     [&](const msg::PoseEstimate& p) {
+                                       if (p.frame_number() != frame.frame_number() || !p.pose_valid())
+                                         return false;
+                                       last = p;
+                                       return true;
+                                     });
+                               }))
+          << "no pose for frame " << i;
     }
     return last;
   };
