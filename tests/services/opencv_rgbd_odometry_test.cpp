@@ -12,6 +12,7 @@
 #include <variant>
 
 #include <gtest/gtest.h>
+#include <opencv2/core/utility.hpp>
 
 #include "services/evaluation/trajectory_evaluation.hpp"
 #include "tests/support/synthetic_sequences.hpp"
@@ -137,6 +138,14 @@ INSTANTIATE_TEST_SUITE_P(Kinds, OpenCvRgbdOdometryTracking,
 // A depth camera equal to the colour camera, declared unregistered: registerDepth must put every depth pixel
 // back where it was (it rounds to the nearest pixel), and the ICP kinds' conjugation must be identity.
 TEST(OpenCvRgbdOdometry, UnregisteredDepthPathsMatchTheRegisteredOnesForACoincidentDepthCamera) {
+  // OpenCV's parallel reductions add up in an order that depends on its threads' timing, so two identical
+  // computations differ in the last bits on a loaded machine; one thread makes them comparable at 1e-6.
+  const int threads = cv::getNumThreads();
+  cv::setNumThreads(1);
+  const struct Restore {
+    int threads;
+    ~Restore() { cv::setNumThreads(threads); }
+  } restore{threads};
   const auto dataset = loopPrefix();
   const RgbdCamera registered = std::get<RgbdCamera>(dataset->calibration());
   RgbdCamera unregistered = registered;
