@@ -273,6 +273,8 @@ msg::Status encodeStatus(const DaemonHealth& health, const std::optional<Pipelin
     m.queues().push_back(queueStatus("loop_keyframes", pipeline->loop_keyframes));
     m.loops_closed(pipeline->loops_closed);
     m.loops_refused(pipeline->loops_refused);
+    m.maps_started(pipeline->maps_started);
+    m.maps_merged(pipeline->maps_merged);
     m.mapping_failures(pipeline->mapping_failures);
     m.loop_closing_failures(pipeline->loop_closing_failures);
     for (const auto& [reason, count] : pipeline->rejected)
@@ -342,6 +344,8 @@ PipelineCounters decodeCounters(const msg::Status& m) {
   c.mapping_failures = m.mapping_failures();
   c.loops_closed = m.loops_closed();
   c.loops_refused = m.loops_refused();
+  c.maps_started = m.maps_started();
+  c.maps_merged = m.maps_merged();
   c.loop_closing_failures = m.loop_closing_failures();
   c.tracking_cpu_s = m.tracking_cpu_s();
   c.mapping_cpu_s = m.mapping_cpu_s();

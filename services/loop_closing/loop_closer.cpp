@@ -348,6 +348,7 @@ bool LoopCloser::close(const KeyframeMap& map, const C6SampleSample& constraint,
     std::lock_guard lock(reports_mutex_);
     loop_constraints_.push_back(constraint);
   }
+  if (report.merged_maps) ++maps_merged_;
   last_loop_ = constraint.from;
   if (slots_.global_bundle_adjuster) global_adjustment_epoch_ = map.correction_epoch + 1;
   submit_correction_(std::move(change));

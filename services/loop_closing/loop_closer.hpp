@@ -146,6 +146,8 @@ class LoopCloser {
   std::vector<LoopClosureReport> loopClosureReports() const;
   // Verified loops refused because their correction exceeds what the map can have drifted (logged).
   std::uint64_t implausibleLoops() const { return implausible_loops_.load(); }
+  // Loops that joined two maps (sessions) into one.
+  std::uint64_t mapsMerged() const { return maps_merged_.load(); }
 
  private:
   bool close(const KeyframeMap& map, const C6SampleSample& constraint, LoopClosureReport& report);
@@ -165,6 +167,7 @@ class LoopCloser {
   std::optional<std::uint64_t> global_adjustment_epoch_;  // correction epoch a due global BA waits for
   std::atomic<bool> interrupt_{false};
   std::atomic<std::uint64_t> implausible_loops_{0};
+  std::atomic<std::uint64_t> maps_merged_{0};
 
   mutable std::mutex reports_mutex_;  // reports are read by other threads (benchmarks, status)
   std::vector<PlaceRecognitionReport> place_reports_;

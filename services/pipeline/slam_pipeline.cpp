@@ -364,6 +364,8 @@ PipelineCounters SlamPipeline::counters() const {
   c.loop_keyframes = loop_keyframes_.counters();
   c.loops_closed = loops_closed_.load();
   c.loops_refused = closer_ ? closer_->implausibleLoops() : 0;
+  c.maps_started = tracker_->mapsStarted();
+  c.maps_merged = closer_ ? closer_->mapsMerged() : 0;
   c.loop_closing_failures = loop_closing_failures_.load();
   c.tracking_cpu_s = tracking_cpu_ms_.load() / 1000;
   c.mapping_cpu_s = mapping_cpu_ms_.load() / 1000;

@@ -70,6 +70,8 @@ struct PipelineCounters {
   std::uint64_t loops_closed = 0;
   std::uint64_t loops_refused = 0;  // verified, but asking for more correction than the drift explains
   std::uint64_t loop_closing_failures = 0;  // keyframes a loop-closing component threw on (logged)
+  // Multi-session: maps started after a long loss, and loops that merged two maps.
+  std::uint64_t maps_started = 0, maps_merged = 0;
   // Thread CPU time each group spent on its work (tracking frames, mapping batches, loop lookups, corrections
   // and global adjustments; RTAB-Map-style: odometry frames, memory iterations), in seconds: the whole
   // compute behind the frames, beside tracking's latency.

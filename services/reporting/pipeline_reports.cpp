@@ -223,6 +223,8 @@ nlohmann::json countersJson(const PipelineCounters& c) {
           {"mapping_failures", c.mapping_failures},
           {"loops_closed", c.loops_closed},
           {"loops_refused", c.loops_refused},
+          {"maps_started", c.maps_started},
+          {"maps_merged", c.maps_merged},
           {"loop_closing_failures", c.loop_closing_failures},
           {"cpu_s",
            {{"tracking", c.tracking_cpu_s},

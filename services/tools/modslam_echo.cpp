@@ -63,12 +63,16 @@ std::string formatStatus(const msg::Status& m, std::int64_t) {
       "status at {} (up {:.1f} s): {}, {}calibrated\n"
       "  frames received {} tracked {} lost {}, keyframes inserted {}, input {:.1f} fps, tracking {:.1f} "
       "fps\n"
-      "  map v{}: {} keyframes, {} points; {} loops closed, {} refused; failures: mapping {}, loop closing "
-      "{}\n",
+      "  map v{}: {} keyframes, {} points; {} loops closed, {} refused; maps started {}, merged {}; "
+      "failures: "
+      "mapping {}, loop closing {}\n"
+      "  mode {}, map file {} ({} saves, {} failed); commands {} ok, {} refused\n",
       stampText(m.stamp()), m.uptime_s(), dds::trackingStateName(m.state()), m.calibrated() ? "" : "not ",
       m.frames_received(), m.frames_tracked(), m.frames_lost(), m.keyframes_inserted(), m.input_fps(),
       m.tracking_fps(), m.map_version(), m.map_keyframes(), m.map_points(), m.loops_closed(),
-      m.loops_refused(), m.mapping_failures(), m.loop_closing_failures());
+      m.loops_refused(), m.maps_started(), m.maps_merged(), m.mapping_failures(), m.loop_closing_failures(),
+      m.localization() ? "localization" : "mapping", m.map_file().empty() ? "none" : m.map_file(),
+      m.map_saves(), m.map_save_failures(), m.commands_handled(), m.commands_refused());
   for (const auto& q : m.queues())
     block += fmt::format("  queue {}: depth {}/{} high water {} pushed {} dropped {}\n", q.name(), q.depth(),
                          q.capacity(), q.high_water(), q.pushed(), q.dropped());

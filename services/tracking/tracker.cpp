@@ -675,6 +675,7 @@ TrackingResult Tracker::trackFrame(TracedFrame traced) {
     result.state = state_;
     if (result.pose_valid) {
       result.reason = "new map: lost for " + std::to_string(lost_frames_ + 1) + " frames";
+      maps_started_.fetch_add(1, std::memory_order_relaxed);
       lost_frames_ = 0;
       result.T_world_camera = features_.toCalibratedCamera(frame.T_world_camera);
       describeReference(frame, result);

@@ -106,6 +106,8 @@ class Tracker {
   // it is, a lost frame relocalises in it, and no keyframe, landmark or statistic is sent to mapping.
   void setLocalization(bool localization) { localization_.store(localization, std::memory_order_relaxed); }
   bool localization() const { return localization_.load(std::memory_order_relaxed); }
+  // New maps started after a long loss (not the first map); from any thread.
+  std::uint64_t mapsStarted() const { return maps_started_.load(std::memory_order_relaxed); }
 
   SE3 toCalibratedCamera(const SE3& T_world_tracked) const {
     return features_.toCalibratedCamera(T_world_tracked);
@@ -180,6 +182,7 @@ class Tracker {
 
   TrackingState state_ = TrackingState::kNotInitialised;
   std::atomic<bool> localization_{false};
+  std::atomic<std::uint64_t> maps_started_{0};
   std::shared_ptr<const Versioned<KeyframeMap>> snapshot_;  // pinned for the current frame
   std::unordered_map<LandmarkId, Landmark> pending_;        // created here, not yet in a map version
   // Keyframes sent to mapping that the pinned snapshot does not hold yet. ORB-SLAM2's tracker sees its new

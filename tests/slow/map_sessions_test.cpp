@@ -106,6 +106,8 @@ TEST_F(MapSessions, ASessionStartingElsewhereStartsANewMapThatALoopMergesIntoThe
   for (const LoopClosureReport& loop : second.loop_closures)
     merges += loop.merged_maps;
   EXPECT_GE(merges, 1u);
+  EXPECT_EQ(second.counters.maps_started, 1u);  // as the status topic counts them
+  EXPECT_EQ(second.counters.maps_merged, merges);
   const SavedMap saved = loadMap(second_file);
   EXPECT_EQ(mapCount(saved.map, saved.loop_edges), 1u);
   EXPECT_GT(saved.map.keyframes.size(), map->map.keyframes.size());
