@@ -593,7 +593,6 @@ CommandReplyText SlamDaemon::replacePipeline(std::shared_ptr<const SavedMap> map
   }
   stopper.join();
   map_publisher_->pipelineReplaced();
-  if (map) map_to_load_ = std::move(map);
   logger()->info("{}", what);
   return {CommandResult::kOk, what};
 }

@@ -154,8 +154,8 @@ class SlamDaemon {
   // Set with a command queued, so the publisher thread stops waiting for a calibration to answer it.
   std::atomic<bool> commands_pending_{false};
   std::atomic<std::uint64_t> commands_handled_{0}, commands_refused_{0};
-  // The map the next pipeline starts from (--map, then each load command); the publisher thread's once
-  // threads run.
+  // The map the first pipeline starts from (--map), set before any thread runs; a load command hands its
+  // map to replacePipeline() instead.
   std::shared_ptr<const SavedMap> map_to_load_;
   std::atomic<bool> localization_{false};
   std::unique_ptr<MapSaver> map_saver_;

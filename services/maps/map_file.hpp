@@ -12,7 +12,8 @@
 // flushes it to disk and renames it over FILE, so a process killed at any moment leaves either the previous
 // complete file or the new complete file, never a torn one. loadMap() opens the file read-only and changes
 // no byte of it. A file of another format version, or not a map file, is refused with a message that says
-// why; checkCompatible() refuses a map made by another composition, camera or descriptor kind.
+// why; incompatibility() says why a map made by another composition, camera or descriptor kind cannot be
+// continued.
 #pragma once
 
 #include <cstdint>

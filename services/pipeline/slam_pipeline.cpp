@@ -119,14 +119,7 @@ SlamPipeline::SlamPipeline(Composition& composition, const ComponentRegistry& re
 }
 
 void SlamPipeline::restore(const SavedMap& saved, const Configuration& c) {
-  const MapCamera camera{tracker_->camera().width(),
-                         tracker_->camera().height(),
-                         tracker_->camera().fx(),
-                         tracker_->camera().fy(),
-                         tracker_->camera().cx(),
-                         tracker_->camera().cy(),
-                         tracker_->bf()};
-  if (const std::string why = incompatibility(saved, "orbslam2", camera, c.descriptors); !why.empty())
+  if (const std::string why = incompatibility(saved, "orbslam2", mapCamera(), c.descriptors); !why.empty())
     throw ConfigError("the map cannot be loaded: " + why);
   if (!saved.vocabulary_component.empty() && saved.vocabulary_component != c.vocabulary_component)
     throw ConfigError("the map cannot be loaded: its vocabulary is " + saved.vocabulary_component +
@@ -148,12 +141,16 @@ void SlamPipeline::restore(const SavedMap& saved, const Configuration& c) {
              saved.map.points.size(), saved.loop_edges.size());
 }
 
+MapCamera SlamPipeline::mapCamera() const {
+  const PinholeCamera& camera = tracker_->camera();
+  return {camera.width(), camera.height(), camera.fx(),   camera.fy(),
+          camera.cx(),    camera.cy(),     tracker_->bf()};
+}
+
 std::shared_ptr<const SavedMap> SlamPipeline::saveableMap() const {
   auto saved = std::make_shared<SavedMap>();
   saved->composition = "orbslam2";
-  const PinholeCamera& camera = tracker_->camera();
-  saved->camera = {camera.width(), camera.height(), camera.fx(),   camera.fy(),
-                   camera.cx(),    camera.cy(),     tracker_->bf()};
+  saved->camera = mapCamera();
   saved->descriptors = descriptors_;
   // Place recognition first: a keyframe mapped after it has no bag in it, and the loader computes one; the
   // bags of keyframes culled by then are left out.

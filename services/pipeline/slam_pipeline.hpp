@@ -102,6 +102,7 @@ class SlamPipeline : public SlamSystem {
   // The loaded map into the store, the id allocators, loop closing and tracking; throws ConfigError when
   // the map does not fit this composition.
   void restore(const SavedMap& saved, const Configuration& configuration);
+  MapCamera mapCamera() const;  // the camera tracking uses, as a map file records it
   // `descriptors`: the tracking extractor's kind, read once for the mapping and loop-closing groups'
   // contract.
   SlamPipeline(Composition& composition, const ComponentRegistry& registry,

@@ -496,10 +496,15 @@ void Tracker::initialise(FrameState& frame, TrackingResult& result) {
   }
   frame.T_world_camera = SE3();
   insertKeyframe(frame, result);
+  result.state = state_;
   if (!result.keyframe) return;
-  state_ = TrackingState::kOk;
+  state_ = result.state = TrackingState::kOk;
   result.pose_valid = true;
   result.inliers = with_depth;
+  result.T_world_camera = features_.toCalibratedCamera(frame.T_world_camera);
+  describeReference(frame, result);
+  before_last_pose_.reset();
+  last_ = std::move(frame);
 }
 
 void Tracker::startInLoadedMap() {
@@ -622,12 +627,6 @@ TrackingResult Tracker::trackFrame(TracedFrame traced) {
   }
   if (state_ == TrackingState::kNotInitialised) {
     initialise(frame, result);
-    result.state = state_;
-    if (result.pose_valid) {
-      result.T_world_camera = features_.toCalibratedCamera(frame.T_world_camera);
-      describeReference(frame, result);
-      last_ = std::move(frame);
-    }
     return result;
   }
 
@@ -672,15 +671,10 @@ TrackingResult Tracker::trackFrame(TracedFrame traced) {
             result.sequence, result.stamp, lost_frames_ + 1, result.reason);
     frame.landmarks.assign(frame.features->size(), LandmarkId());
     initialise(frame, result);
-    result.state = state_;
     if (result.pose_valid) {
       result.reason = "new map: lost for " + std::to_string(lost_frames_ + 1) + " frames";
       maps_started_.fetch_add(1, std::memory_order_relaxed);
       lost_frames_ = 0;
-      result.T_world_camera = features_.toCalibratedCamera(frame.T_world_camera);
-      describeReference(frame, result);
-      before_last_pose_.reset();
-      last_ = std::move(frame);
       return result;
     }
   }
@@ -700,7 +694,7 @@ TrackingResult Tracker::trackFrame(TracedFrame traced) {
   ++frames_since_keyframe_;
   result.reason.clear();
   if (localization())
-    statistics_.drain();  // the map's statistics are the map's: localising does not change them
+    statistics_.clear();  // the map's statistics are the map's: localising does not change them
   else
     decideKeyframe(frame, result, inliers);
   result.trace.stamp(Stage::kKeyframeDecided);

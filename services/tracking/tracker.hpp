@@ -142,6 +142,8 @@ class Tracker {
   // The C2 matcher and X pose-optimiser slots, timed into matching_ms_ / pose_optimisation_ms_.
   CorrespondenceSet<C2FeatureLandmark> matchByProjection(const ProjectionMatchInput& input);
   SamplePoseEstimate estimatePose(const PoseOptimizationInput& input);
+  // Starts a map (the first, or a new one after a long loss) with `frame` as its first keyframe at the
+  // origin; with a pose, the frame becomes the last tracked one (moved from).
   void initialise(FrameState& frame, TrackingResult& result);
   // The steps tried in turn for a frame after a tracked one, each leaving the reason it failed in `reason`.
   bool trackMotion(FrameState& frame, std::string& reason);
@@ -230,14 +232,17 @@ class Tracker {
       visible[id.value] = std::max(visible[id.value], found[id.value]);
     }
     std::uint32_t foundOf(LandmarkId id) const { return id.value < found.size() ? found[id.value] : 0; }
+    void clear() {
+      for (const LandmarkId id : touched)
+        visible[id.value] = found[id.value] = 0;
+      touched.clear();
+    }
     std::vector<LandmarkStatistics> drain() {
       std::vector<LandmarkStatistics> out;
       out.reserve(touched.size());
-      for (const LandmarkId id : touched) {
+      for (const LandmarkId id : touched)
         out.push_back({id, visible[id.value], found[id.value]});
-        visible[id.value] = found[id.value] = 0;
-      }
-      touched.clear();
+      clear();
       return out;
     }
   };
